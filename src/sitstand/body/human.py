@@ -1,0 +1,212 @@
+"""The study's sagittal three-link human: shank, thigh and HAT, pinned at the ankle.
+
+Modelling choices (each switchable through :class:`LumpingOptions`):
+
+* **Both legs together.** The shank link is both shanks, the thigh link both thighs;
+  the model is planar and symmetric, so masses and inertias add.
+* **Shank end points KJC–AJC** (de Leva's alternative row): the chain is pinned at the
+  ankle joint centre, so the shank must end there, not at the lateral malleolus.
+* **HAT = head + trunk + both arms folded on the chest** (the study's "arms folded and
+  close to chest"), one rigid link from the hip (MIDH) to the shoulders (MIDS), so that
+  the device's armpit attachment lies at the link's end. Trunk row: MIDS–MIDH. The head
+  (VERT–CERV row) sits on the trunk's axis above the shoulders, its CoM 50 % of its
+  length above C7, taken at shoulder level (C7 and the shoulder joint centres differ by a
+  few centimetres; the choice is stated, not hidden). The arms' combined CoM is put on the
+  trunk axis at ``arms_com_below_shoulder`` of the trunk length below the shoulders
+  (default 0.35: folded forearms and hands on the chest); their own inertia is neglected
+  beside the parallel-axis term.
+* **Radius column "transverse"** for rotation in the sagittal plane. de Leva's columns
+  are labelled sagittal / transverse / longitudinal; following Gurchiek's argument (see
+  the reference page), the *transverse* radius is the one about the medio-lateral axis,
+  i.e. the axis normal to the sagittal plane. ``radius_column="sagittal"`` switches.
+* **Feet** are not part of the chain (pinned at the ankle, massless for the dynamics);
+  their mass is reported separately so that ground reactions can add their weight.
+
+Lengths scale with stature (``height / reference stature``), masses with body mass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+from sitstand.body.deleva import REFERENCE_STATURE_M, Sex, row
+from sitstand.errors import InputError
+from sitstand.mechanism.chain import Chain, EndFrame, Joint, JointType, Link
+
+SEGMENTS = ("shank", "thigh", "hat")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A planar segment of the lumped model.
+
+    Attributes:
+        length_m: proximal joint to distal joint (for the HAT: hip to shoulders), m.
+        mass_kg: kg.
+        com_from_proximal_m: along the segment from its proximal joint (shank: the
+            ankle; thigh: the knee; HAT: the hip), m.
+        inertia_about_com_kgm2: about the axis normal to the sagittal plane, kg·m².
+        inertia_longitudinal_kgm2: about the segment's own long axis, kg·m² (only to
+            make the 3-D inertia tensor physical; it does not enter planar dynamics).
+    """
+
+    length_m: float
+    mass_kg: float
+    com_from_proximal_m: float
+    inertia_about_com_kgm2: float
+    inertia_longitudinal_kgm2: float = 0.0
+
+
+@dataclass(frozen=True)
+class LumpingOptions:
+    """How de Leva's segments are lumped into three links (see the module docstring)."""
+
+    radius_column: Literal["transverse", "sagittal"] = "transverse"
+    arms_com_below_shoulder: float = 0.35
+
+
+@dataclass(frozen=True)
+class Subject:
+    """A person: body mass, stature, sex, and optional per-segment overrides.
+
+    Attributes:
+        mass_kg: body mass, kg, > 0.
+        height_m: stature, m, within 0.5–2.5.
+        sex: ``"male"`` or ``"female"`` (selects de Leva's table).
+        overrides: per segment (``"shank"``, ``"thigh"``, ``"hat"``) a mapping of
+            :class:`Segment` field names to values that replace de Leva's.
+    """
+
+    mass_kg: float = 70.0
+    height_m: float = 1.75
+    sex: Sex = "male"
+    overrides: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not (self.mass_kg > 0 and np.isfinite(self.mass_kg)):
+            raise InputError(f"subject.mass_kg: must be > 0, got {self.mass_kg}")
+        if not (0.5 <= self.height_m <= 2.5):
+            raise InputError(f"subject.height_m: must be within 0.5-2.5 m, got {self.height_m}")
+        if self.sex not in ("male", "female"):
+            raise InputError(f"subject.sex: must be 'male' or 'female', got {self.sex!r}")
+        for name, values in self.overrides.items():
+            if name not in SEGMENTS:
+                raise InputError(f"subject.segments.{name}: unknown segment (use {SEGMENTS})")
+            for key in values:
+                if key not in Segment.__dataclass_fields__:
+                    raise InputError(f"subject.segments.{name}.{key}: unknown key")
+
+
+@dataclass(frozen=True)
+class ThreeLinkBody:
+    """The lumped segments of one subject, and what the chain leaves out.
+
+    Attributes:
+        shank, thigh, hat: the three links.
+        feet_mass_kg: both feet, kg (not in the chain).
+        foot_length_m: heel to toe tip, m (for the centre of pressure check).
+    """
+
+    shank: Segment
+    thigh: Segment
+    hat: Segment
+    feet_mass_kg: float
+    foot_length_m: float
+
+    @property
+    def mass_kg(self) -> float:
+        """Mass of the three links (the body less the feet), kg."""
+        return self.shank.mass_kg + self.thigh.mass_kg + self.hat.mass_kg
+
+
+def _radius(options: LumpingOptions, r_sag: float, r_trans: float) -> float:
+    return r_trans if options.radius_column == "transverse" else r_sag
+
+
+def three_link_body(subject: Subject, options: LumpingOptions | None = None) -> ThreeLinkBody:
+    """Lump de Leva's segments into the study's three links for one subject."""
+    opt = options or LumpingOptions()
+    sex, M = subject.sex, subject.mass_kg
+    scale = subject.height_m / REFERENCE_STATURE_M[sex]
+
+    def leg(key: str) -> Segment:
+        r = row(sex, key)
+        L = r.length_m * scale
+        m = 2 * r.mass_fraction * M
+        # The table's CoM is from the proximal (upper) end; our links run distal -> proximal.
+        return Segment(
+            length_m=L,
+            mass_kg=m,
+            com_from_proximal_m=(1 - r.com_fraction) * L,
+            inertia_about_com_kgm2=m * (_radius(opt, r.r_sagittal, r.r_transverse) * L) ** 2,
+            inertia_longitudinal_kgm2=m * (r.r_longitudinal * L) ** 2,
+        )
+
+    shank, thigh = leg("shank_ajc"), leg("thigh")
+
+    trunk, head = row(sex, "trunk_mids"), row(sex, "head_cerv")
+    L_trunk = trunk.length_m * scale
+    m_trunk = trunk.mass_fraction * M
+    x_trunk = (1 - trunk.com_fraction) * L_trunk  # from the hip
+    I_trunk = m_trunk * (_radius(opt, trunk.r_sagittal, trunk.r_transverse) * L_trunk) ** 2
+    L_head = head.length_m * scale
+    m_head = head.mass_fraction * M
+    x_head = L_trunk + (1 - head.com_fraction) * L_head
+    I_head = m_head * (_radius(opt, head.r_sagittal, head.r_transverse) * L_head) ** 2
+    m_arms = 2 * M * sum(row(sex, k).mass_fraction for k in ("upper_arm", "forearm", "hand"))
+    x_arms = (1 - opt.arms_com_below_shoulder) * L_trunk
+    m_hat = m_trunk + m_head + m_arms
+    x_hat = (m_trunk * x_trunk + m_head * x_head + m_arms * x_arms) / m_hat
+    I_hat = (
+        I_trunk + m_trunk * (x_trunk - x_hat) ** 2
+        + I_head + m_head * (x_head - x_hat) ** 2
+        + m_arms * (x_arms - x_hat) ** 2
+    )
+    I_hat_long = m_trunk * (trunk.r_longitudinal * L_trunk) ** 2
+    hat = Segment(L_trunk, m_hat, x_hat, I_hat, I_hat_long)
+
+    foot = row(sex, "foot")
+    body = ThreeLinkBody(
+        shank=shank,
+        thigh=thigh,
+        hat=hat,
+        feet_mass_kg=2 * foot.mass_fraction * M,
+        foot_length_m=foot.length_m * scale,
+    )
+    return apply_overrides(body, subject.overrides)
+
+
+def apply_overrides(body: ThreeLinkBody, overrides: dict[str, dict[str, float]]) -> ThreeLinkBody:
+    """Replace de Leva's values segment by segment, key by key."""
+    changes = {}
+    for name, values in overrides.items():
+        segment = getattr(body, name)
+        for key, value in values.items():
+            if not (np.isfinite(value) and value >= 0):
+                raise InputError(f"subject.segments.{name}.{key}: must be >= 0, got {value}")
+        changes[name] = replace(segment, **values)
+    return replace(body, **changes)
+
+
+def segment_link(segment: Segment) -> Link:
+    """A link whose frame's x axis runs along the segment from its proximal joint."""
+    I = segment.inertia_about_com_kgm2
+    inertia = np.diag([segment.inertia_longitudinal_kgm2, I, I])
+    return Link(segment.mass_kg, np.array([segment.com_from_proximal_m, 0.0, 0.0]), inertia)
+
+
+def human_chain(body: ThreeLinkBody, name: str = "human-3r") -> Chain:
+    """The study's 3R chain (Table 3.1): ankle, knee, hip; end frame at the shoulders.
+
+    Joint angles: θ1 = shank from the ground's x axis (forward), θ2 = knee, θ3 = hip,
+    both relative (DH); standing upright is (π/2, 0, 0).
+    """
+    joints = (
+        Joint("ankle", JointType.REVOLUTE, link=segment_link(body.shank)),
+        Joint("knee", JointType.REVOLUTE, a=body.shank.length_m, link=segment_link(body.thigh)),
+        Joint("hip", JointType.REVOLUTE, a=body.thigh.length_m, link=segment_link(body.hat)),
+    )
+    return Chain(name=name, joints=joints, end=EndFrame(a=body.hat.length_m))
