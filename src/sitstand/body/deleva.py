@@ -46,10 +46,24 @@ class SegmentRow:
     r_longitudinal: float
 
 
-def _row(endpoints: str, length_mm: float, mass_pct: float, com_pct: float,
-         r_sag: float, r_trans: float, r_long: float) -> SegmentRow:
-    return SegmentRow(endpoints, length_mm / 1000.0, mass_pct / 100.0, com_pct / 100.0,
-                      r_sag / 100.0, r_trans / 100.0, r_long / 100.0)
+def _row(
+    endpoints: str,
+    length_mm: float,
+    mass_pct: float,
+    com_pct: float,
+    r_sag: float,
+    r_trans: float,
+    r_long: float,
+) -> SegmentRow:
+    return SegmentRow(
+        endpoints,
+        length_mm / 1000.0,
+        mass_pct / 100.0,
+        com_pct / 100.0,
+        r_sag / 100.0,
+        r_trans / 100.0,
+        r_long / 100.0,
+    )
 
 
 # Alternative rows (bottom half of Table 4) keep the main rows' mass fractions.

@@ -161,8 +161,10 @@ def three_link_body(subject: Subject, options: LumpingOptions | None = None) -> 
     m_hat = m_trunk + m_head + m_arms
     x_hat = (m_trunk * x_trunk + m_head * x_head + m_arms * x_arms) / m_hat
     I_hat = (
-        I_trunk + m_trunk * (x_trunk - x_hat) ** 2
-        + I_head + m_head * (x_head - x_hat) ** 2
+        I_trunk
+        + m_trunk * (x_trunk - x_hat) ** 2
+        + I_head
+        + m_head * (x_head - x_hat) ** 2
         + m_arms * (x_arms - x_hat) ** 2
     )
     I_hat_long = m_trunk * (trunk.r_longitudinal * L_trunk) ** 2

@@ -29,15 +29,37 @@ def show(file: str) -> None:
     chain = parsed.chain
     console = Console()
     table = Table(title=f"{chain.name} — modified DH (Craig)")
-    for col in ("i", "joint", "type", "alpha_{i-1} [rad]", "a_{i-1} [m]", "d_i [m]", "theta_i [rad]"):
+    for col in (
+        "i",
+        "joint",
+        "type",
+        "alpha_{i-1} [rad]",
+        "a_{i-1} [m]",
+        "d_i [m]",
+        "theta_i [rad]",
+    ):
         table.add_column(col)
     for i, j in enumerate(chain.joints, start=1):
-        table.add_row(str(i), j.name, j.type.value, f"{j.alpha:.4g}", f"{j.a:.4g}", f"{j.d:.4g}",
-                      f"{j.theta:.4g}")
+        table.add_row(
+            str(i),
+            j.name,
+            j.type.value,
+            f"{j.alpha:.4g}",
+            f"{j.a:.4g}",
+            f"{j.d:.4g}",
+            f"{j.theta:.4g}",
+        )
     if chain.end is not None:
         e = chain.end
-        table.add_row(str(chain.n + 1), "(end)", "fixed", f"{e.alpha:.4g}", f"{e.a:.4g}",
-                      f"{e.d:.4g}", f"{e.theta:.4g}")
+        table.add_row(
+            str(chain.n + 1),
+            "(end)",
+            "fixed",
+            f"{e.alpha:.4g}",
+            f"{e.a:.4g}",
+            f"{e.d:.4g}",
+            f"{e.theta:.4g}",
+        )
     console.print(table)
     inertial = Table(title="links (CoM and inertia in the joint's frame)")
     for col in ("link", "mass [kg]", "com [m]", "Ixx", "Iyy", "Izz [kg m^2]"):
@@ -45,8 +67,14 @@ def show(file: str) -> None:
     for j in chain.joints:
         inertia = np.asarray(j.link.inertia)
         com = ", ".join(f"{v:.4g}" for v in np.asarray(j.link.com))
-        inertial.add_row(j.name, f"{j.link.mass:.4g}", f"({com})", f"{inertia[0, 0]:.4g}",
-                         f"{inertia[1, 1]:.4g}", f"{inertia[2, 2]:.4g}")
+        inertial.add_row(
+            j.name,
+            f"{j.link.mass:.4g}",
+            f"({com})",
+            f"{inertia[0, 0]:.4g}",
+            f"{inertia[1, 1]:.4g}",
+            f"{inertia[2, 2]:.4g}",
+        )
     console.print(inertial)
     console.print(
         f"gravity: {list(np.asarray(chain.gravity))} m/s^2; total mass {chain.total_mass:.4g} kg",

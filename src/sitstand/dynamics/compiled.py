@@ -17,8 +17,9 @@ shape (N, k) in C order, which is exactly CasADi's column-major (k, N) matrix in
 from __future__ import annotations
 
 import shutil
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -76,21 +77,24 @@ class Vectorised:
             one array per output, shape (N, k).
         """
         f = self.function
-        per_sample = [np.asarray(x, dtype=float) for i, x in enumerate(inputs) if i not in self.shared]
+        per_sample = [
+            np.asarray(x, dtype=float) for i, x in enumerate(inputs) if i not in self.shared
+        ]
         n_samples = per_sample[0].shape[0] if per_sample else 1
         mapped = self._mapped(n_samples)
-        buffer, evaluate = mapped.buffer()
+        buffer_typed, evaluate = mapped.buffer()
+        buffer: Any = buffer_typed  # the stub's (ptr, size) signature differs from the binding's
         keep = []  # the buffer holds raw pointers: keep the arrays alive until evaluated
         for i, x in enumerate(inputs):
             size = f.size1_in(i) * f.size2_in(i)
             shape = (size,) if i in self.shared else (n_samples, size)
             arr = np.ascontiguousarray(np.asarray(x, dtype=float).reshape(shape))
             keep.append(arr)
-            buffer.set_arg(i, memoryview(arr))
+            buffer.set_arg(i, arr.data)
         outputs = []
         for i in range(f.n_out()):
             out = np.empty((n_samples, f.size1_out(i) * f.size2_out(i)))
-            buffer.set_res(i, memoryview(out))
+            buffer.set_res(i, out.data)
             outputs.append(out)
         evaluate()
         del keep
@@ -126,7 +130,9 @@ class InverseDynamics:
             ["q", "qd", "qdd", "p"],
             ["tau", "forces", "moments"],
         )
-        return cls(chain, function, Vectorised(function, shared=(3,), jit=jit), parameter_vector(chain))
+        return cls(
+            chain, function, Vectorised(function, shared=(3,), jit=jit), parameter_vector(chain)
+        )
 
     def with_chain(self, chain: Chain) -> InverseDynamics:
         """The same compiled function for another chain of identical structure."""

@@ -47,7 +47,9 @@ def mass_matrix(chain: Chain, q: Any) -> Any:
         Jv = ca.jacobian(com, q)
         Jw = ca.horzcat(
             *[
-                frames[j].R[:, 2] if (j <= i and chain.joints[j].is_revolute) else ca.vertcat(0, 0, 0)
+                frames[j].R[:, 2]
+                if (j <= i and chain.joints[j].is_revolute)
+                else ca.vertcat(0, 0, 0)
                 for j in range(n)
             ]
         )

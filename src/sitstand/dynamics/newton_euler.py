@@ -13,8 +13,9 @@ recursion unchanged.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import casadi as ca
 
@@ -119,7 +120,7 @@ def rnea(
     # Inward recursion (eqs 2.20–2.22).
     f_next: Any = ca.vertcat(0, 0, 0)
     n_next: Any = ca.vertcat(0, 0, 0)
-    tau = [None] * n
+    tau: list[Any] = [None] * n
     f_body: list[Any] = [None] * n
     n_body: list[Any] = [None] * n
     for i in reversed(range(n)):

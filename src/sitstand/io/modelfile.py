@@ -119,7 +119,7 @@ def _joint(row: Any, where: str) -> Joint:
     where = f"{where} ({name})"
     kind = row.get("type")
     try:
-        joint_type = JointType(kind)
+        joint_type = JointType(str(kind))
     except ValueError:
         raise InputError(
             f"{where}: type: {kind!r} is not a joint type (use 'revolute' or 'prismatic')"
@@ -152,7 +152,9 @@ def _joint(row: Any, where: str) -> Joint:
 def _known(table: dict[str, Any], allowed: set[str], where: str) -> None:
     unknown = sorted(set(table) - allowed)
     if unknown:
-        raise InputError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})")
+        raise InputError(
+            f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})"
+        )
 
 
 def _number(value: Any, where: str) -> float:
@@ -196,6 +198,12 @@ def dump_model(chain: Chain, extra: dict[str, Any] | None = None) -> str:
         ]
     if chain.end is not None:
         e = chain.end
-        lines += ["[end]", f"alpha = {num(e.alpha)}", f"a = {num(e.a)}", f"d = {num(e.d)}",
-                  f"theta = {num(e.theta)}", ""]
+        lines += [
+            "[end]",
+            f"alpha = {num(e.alpha)}",
+            f"a = {num(e.a)}",
+            f"d = {num(e.d)}",
+            f"theta = {num(e.theta)}",
+            "",
+        ]
     return "\n".join(lines)

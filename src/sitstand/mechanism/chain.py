@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -32,7 +32,7 @@ Scalar = Any  # float, or a casadi.SX / casadi.MX scalar
 """A number, or a CasADi scalar expression standing for one."""
 
 
-class JointType(str, Enum):
+class JointType(StrEnum):
     """The two one-degree-of-freedom lower pairs."""
 
     REVOLUTE = "revolute"

@@ -9,8 +9,9 @@ Velocities and accelerations of points follow from their Jacobians (eq 2.1):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import casadi as ca
 
