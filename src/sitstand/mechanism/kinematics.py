@@ -75,7 +75,9 @@ def forward_kinematics(chain: Chain, q: Any) -> list[Frame]:
     Returns:
         ``n`` frames (frame i of joint i, i = 1..n), then the end frame if the chain has one.
     """
-    R = ca.SX.eye(3) if not isinstance(q, ca.MX) else ca.MX.eye(3)
+    # Numbers in, numbers out (DM); symbols in, expressions of the same kind out.
+    kind = ca.MX if isinstance(q, ca.MX) else ca.SX if isinstance(q, ca.SX) else ca.DM
+    R = kind.eye(3)
     p = ca.vertcat(0, 0, 0)
     frames: list[Frame] = []
     for i, joint in enumerate(chain.joints):
