@@ -1,0 +1,404 @@
+"""Scenario files: what to predict, as validated data (TOML → dataclasses).
+
+A scenario names the model (the open 3R human, or the human + device six-bar), the
+subject, the boundary conditions, the limits, the criterion and the device. Units are
+in the key names (``q_start_deg``, ``qd_start_rad_s``, ``force_max_N``); every field is
+documented in ``docs/scenarios.md``. Presets are files in ``scenarios/presets/``; code
+never branches on a preset's name.
+
+Every error is an :class:`~sitstand.errors.InputError` naming the file and the dotted
+key (``aided.toml: device.ground_x_m: must be a number``).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from sitstand.body.human import SEGMENTS, Subject
+from sitstand.errors import InputError
+
+HUMAN_JOINTS = ("ankle", "knee", "hip")
+DEVICE_FORCE_MODES = ("free", "push", "spring")
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """Start and end of the rise for the three human angles (θ1 ankle, θ2 knee, θ3 hip).
+
+    Attributes:
+        q_start, q_end: (3,), rad.
+        qd_start, qd_end: (3,), rad/s.
+    """
+
+    q_start: np.ndarray
+    q_end: np.ndarray
+    qd_start: np.ndarray
+    qd_end: np.ndarray
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Joint ranges (rad, (3,) each) and constant torque capacities (N·m, by joint name)."""
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    torque_max: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Device:
+    """The crutch-like device from the armpit (shoulder) to a point on the ground.
+
+    Attributes:
+        force: ``"free"`` — the study's literal mode, the device's force is whatever
+            the optimiser likes (in sign and size) and nothing charges for it;
+            ``"push"`` — an actuator that only pushes, at most ``force_max_N``;
+            ``"spring"`` — the device as built: a spring force ``k (L0 − d)`` that only
+            pushes, with stiffness and free length chosen with the motion (co-design).
+        ground_x_m: where the tip stands, m in front of the ankle (fixed unless
+            ``ground_x_range_m`` is given, in which case the optimiser chooses).
+        force_max_N: upper bound of the device's push, N.
+        stiffness_range_N_m, free_length_range_m: co-design bounds of the spring.
+        friction_mu: friction coefficient of the tip (the cone |F_x| ≤ μ F_y is imposed
+            in ``push`` and ``spring`` modes), dimensionless.
+        sleeve_mass_kg, rod_mass_kg: the device's two parts (upper sleeve pinned at the
+            armpit, lower rod sliding in it), kg.
+    """
+
+    force: Literal["free", "push", "spring"] = "push"
+    ground_x_m: float = 0.35
+    ground_x_range_m: tuple[float, float] | None = None
+    force_max_N: float = 400.0
+    stiffness_range_N_m: tuple[float, float] = (0.0, 20000.0)
+    free_length_range_m: tuple[float, float] = (0.8, 2.0)
+    friction_mu: float = 0.5
+    sleeve_mass_kg: float = 0.6
+    rod_mass_kg: float = 0.4
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One prediction to make.
+
+    Attributes:
+        name: label (the preset's or the file's).
+        model: ``"human"`` (the open 3R chain) or ``"human-device"`` (the six-bar).
+        subject: the person.
+        duration_s: T, s; when ``duration_range_s`` is set, T is free within it.
+        segments: B-spline segments per angle (m; m + 3 control points).
+        samples: time samples where dynamics and constraints are evaluated.
+        boundary, limits: see their classes.
+        actuated: joints with actuators (the rest of the mechanism is passive).
+        effort_joints: joints whose torques enter the criterion.
+        criterion: criterion name (``dynamic_effort`` …) to weights-by-name mapping.
+        feet_grf_y_min_N: lower bound of the feet's vertical ground reaction, N.
+        com_x_window_m: bounds of the horizontal centre of mass from the ankle, m.
+        device: the device, for ``human-device``.
+        starts: multistart count; ``seed`` seeds the random starts.
+    """
+
+    name: str
+    model: Literal["human", "human-device"]
+    subject: Subject
+    duration_s: float
+    duration_range_s: tuple[float, float] | None
+    segments: int
+    samples: int
+    boundary: Boundary
+    limits: Limits
+    actuated: tuple[str, ...]
+    effort_joints: tuple[str, ...]
+    criterion: dict[str, float]
+    feet_grf_y_min_N: float | None
+    com_x_window_m: tuple[float, float] | None
+    device: Device | None
+    starts: int = 8
+    seed: int = 0
+
+    def with_subject(self, subject: Subject) -> Scenario:
+        return replace(self, subject=subject)
+
+
+# --- reading --------------------------------------------------------------------------
+
+TOP = {
+    "name",
+    "description",
+    "model",
+    "duration_s",
+    "duration_range_s",
+    "segments",
+    "samples",
+    "subject",
+    "boundary",
+    "limits",
+    "actuated",
+    "effort_joints",
+    "criterion",
+    "constraints",
+    "device",
+    "starts",
+    "seed",
+}
+
+
+def preset_names() -> list[str]:
+    folder = resources.files("sitstand") / "scenarios" / "presets"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A scenario from a file, or a preset by name."""
+    path = Path(name_or_path)
+    if not path.exists():
+        preset = resources.files("sitstand") / "scenarios" / "presets" / f"{name_or_path}.toml"
+        if not preset.is_file():
+            raise InputError(
+                f"--scenario: {name_or_path!r} is neither a file nor a preset "
+                f"(presets: {', '.join(preset_names())})"
+            )
+        path = Path(str(preset))
+    data = _read_toml(path)
+    return parse_scenario(data, source=path.name, default_name=path.stem)
+
+
+def load_subject_file(path: str | Path) -> Subject:
+    """A subject from a TOML file holding just a ``[subject]`` table."""
+    data = _read_toml(Path(path))
+    where = Path(path).name
+    _known(data, {"subject"}, where)
+    if "subject" not in data:
+        raise InputError(f"{where}: subject: missing [subject] table")
+    return parse_subject(data["subject"], f"{where}: subject")
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+
+
+def parse_subject(table: Any, where: str = "subject") -> Subject:
+    """The ``[subject]`` table: mass, height, sex and optional per-segment values."""
+    _table(table, where)
+    _known(table, {"mass_kg", "height_m", "sex", "segments"}, where)
+    overrides: dict[str, dict[str, float]] = {}
+    segment_keys = {"length_m", "mass_kg", "com_from_proximal_m", "inertia_about_com_kgm2"}
+    for name, values in table.get("segments", {}).items():
+        w = f"{where}.segments.{name}"
+        if name not in SEGMENTS:
+            raise InputError(f"{w}: unknown segment (use {', '.join(SEGMENTS)})")
+        _table(values, w)
+        _known(values, segment_keys, w)
+        overrides[name] = {k: _positive(v, f"{w}.{k}", allow_zero=True) for k, v in values.items()}
+    sex = table.get("sex", "male")
+    if sex not in ("male", "female"):
+        raise InputError(f"{where}.sex: must be 'male' or 'female', got {sex!r}")
+    mass = _number(table.get("mass_kg", 70.0), f"{where}.mass_kg")
+    height = _number(table.get("height_m", 1.75), f"{where}.height_m")
+    if mass <= 0:
+        raise InputError(f"{where}.mass_kg: must be > 0, got {mass}")
+    if not 0.5 <= height <= 2.5:
+        raise InputError(f"{where}.height_m: must be within 0.5-2.5 m, got {height}")
+    return Subject(mass_kg=mass, height_m=height, sex=sex, overrides=overrides)
+
+
+def parse_scenario(
+    data: dict[str, Any], source: str = "scenario", default_name: str = "custom"
+) -> Scenario:
+    """Validate a parsed scenario mapping; ``source`` names it in errors."""
+    s = source
+    _known(data, TOP, s)
+    model = data.get("model", "human")
+    if model not in ("human", "human-device"):
+        raise InputError(f"{s}: model: must be 'human' or 'human-device', got {model!r}")
+    subject = parse_subject(data.get("subject", {}), f"{s}: subject")
+    duration = _positive(data.get("duration_s", 2.0), f"{s}: duration_s")
+    duration_range = (
+        _pair(data["duration_range_s"], f"{s}: duration_range_s")
+        if "duration_range_s" in data
+        else None
+    )
+    if duration_range and not duration_range[0] <= duration <= duration_range[1]:
+        raise InputError(
+            f"{s}: duration_s: {duration} is outside duration_range_s {list(duration_range)}"
+        )
+    segments = _integer(data.get("segments", 8), f"{s}: segments", minimum=1)
+    samples = _integer(data.get("samples", 100), f"{s}: samples", minimum=4)
+
+    b = data.get("boundary", {})
+    _table(b, f"{s}: boundary")
+    _known(b, {"q_start_deg", "q_end_deg", "qd_start_rad_s", "qd_end_rad_s"}, f"{s}: boundary")
+    for key in ("q_start_deg", "q_end_deg"):
+        if key not in b:
+            raise InputError(f"{s}: boundary.{key}: missing")
+    boundary = Boundary(
+        q_start=np.radians(_vec3(b["q_start_deg"], f"{s}: boundary.q_start_deg")),
+        q_end=np.radians(_vec3(b["q_end_deg"], f"{s}: boundary.q_end_deg")),
+        qd_start=_vec3(b.get("qd_start_rad_s", [0.0, 0.0, 0.0]), f"{s}: boundary.qd_start_rad_s"),
+        qd_end=_vec3(b.get("qd_end_rad_s", [0.0, 0.0, 0.0]), f"{s}: boundary.qd_end_rad_s"),
+    )
+
+    lim = data.get("limits", {})
+    _table(lim, f"{s}: limits")
+    _known(lim, {"q_min_deg", "q_max_deg", "torque_max_Nm"}, f"{s}: limits")
+    q_min = np.radians(_vec3(lim.get("q_min_deg", [0.0, -5.0, -150.0]), f"{s}: limits.q_min_deg"))
+    q_max = np.radians(_vec3(lim.get("q_max_deg", [150.0, 150.0, 30.0]), f"{s}: limits.q_max_deg"))
+    if np.any(q_min >= q_max):
+        raise InputError(f"{s}: limits.q_min_deg: must be below limits.q_max_deg")
+    torque_max = {}
+    for joint, value in lim.get("torque_max_Nm", {}).items():
+        if joint not in HUMAN_JOINTS:
+            raise InputError(
+                f"{s}: limits.torque_max_Nm.{joint}: unknown joint (use {', '.join(HUMAN_JOINTS)})"
+            )
+        torque_max[joint] = _positive(value, f"{s}: limits.torque_max_Nm.{joint}")
+    limits = Limits(q_min, q_max, torque_max)
+    for label, q in (("q_start_deg", boundary.q_start), ("q_end_deg", boundary.q_end)):
+        outside = [
+            HUMAN_JOINTS[i] for i in range(3) if not q_min[i] - 1e-12 <= q[i] <= q_max[i] + 1e-12
+        ]
+        if outside:
+            raise InputError(
+                f"{s}: boundary.{label}: {outside[0]} is outside limits.q_min_deg..q_max_deg"
+            )
+
+    device = None
+    device_joints: tuple[str, ...] = ()
+    if model == "human-device":
+        device = _device(data.get("device", {}), f"{s}: device")
+        device_joints = ("shoulder", "device")
+    elif "device" in data:
+        raise InputError(f"{s}: device: only for model = 'human-device'")
+    joint_names = HUMAN_JOINTS + device_joints
+    default_actuated = ("knee", "hip", "device") if device else HUMAN_JOINTS
+    actuated = tuple(data.get("actuated", default_actuated))
+    effort = tuple(data.get("effort_joints", [j for j in actuated if j != "device"]))
+    for key, names in (("actuated", actuated), ("effort_joints", effort)):
+        for j in names:
+            if j not in joint_names:
+                raise InputError(
+                    f"{s}: {key}: unknown joint {j!r} (joints: {', '.join(joint_names)})"
+                )
+    for j in effort:
+        if j not in actuated:
+            raise InputError(f"{s}: effort_joints: {j!r} is not actuated")
+
+    criterion = data.get("criterion", {"dynamic_effort": 1.0})
+    _table(criterion, f"{s}: criterion")
+    criterion = {
+        k: _positive(v, f"{s}: criterion.{k}", allow_zero=True) for k, v in criterion.items()
+    }
+
+    c = data.get("constraints", {})
+    _table(c, f"{s}: constraints")
+    _known(c, {"feet_grf_y_min_N", "com_x_window_m"}, f"{s}: constraints")
+    grf_min = (
+        _number(c["feet_grf_y_min_N"], f"{s}: constraints.feet_grf_y_min_N")
+        if "feet_grf_y_min_N" in c
+        else None
+    )
+    window = (
+        _pair(c["com_x_window_m"], f"{s}: constraints.com_x_window_m")
+        if "com_x_window_m" in c
+        else None
+    )
+
+    return Scenario(
+        name=str(data.get("name", default_name)),
+        model=model,
+        subject=subject,
+        duration_s=duration,
+        duration_range_s=duration_range,
+        segments=segments,
+        samples=samples,
+        boundary=boundary,
+        limits=limits,
+        actuated=actuated,
+        effort_joints=effort,
+        criterion=criterion,
+        feet_grf_y_min_N=grf_min,
+        com_x_window_m=window,
+        device=device,
+        starts=_integer(data.get("starts", 8), f"{s}: starts", minimum=1),
+        seed=_integer(data.get("seed", 0), f"{s}: seed", minimum=0),
+    )
+
+
+def _device(table: Any, where: str) -> Device:
+    _table(table, where)
+    _known(table, set(Device.__dataclass_fields__), where)
+    force = table.get("force", "push")
+    if force not in DEVICE_FORCE_MODES:
+        raise InputError(
+            f"{where}.force: must be one of {', '.join(DEVICE_FORCE_MODES)}, got {force!r}"
+        )
+    values: dict[str, Any] = {"force": force}
+    for key in ("ground_x_m", "force_max_N", "friction_mu", "sleeve_mass_kg", "rod_mass_kg"):
+        if key in table:
+            values[key] = _number(table[key], f"{where}.{key}")
+    for key in ("force_max_N", "friction_mu", "sleeve_mass_kg", "rod_mass_kg"):
+        if key in values and values[key] < 0:
+            raise InputError(f"{where}.{key}: must be >= 0, got {values[key]}")
+    for key in ("ground_x_range_m", "stiffness_range_N_m", "free_length_range_m"):
+        if key in table:
+            values[key] = _pair(table[key], f"{where}.{key}")
+    return Device(**values)
+
+
+# --- small validators -----------------------------------------------------------------
+
+
+def _table(value: Any, where: str) -> None:
+    if not isinstance(value, dict):
+        raise InputError(f"{where}: must be a table")
+
+
+def _known(table: dict[str, Any], allowed: set[str], where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise InputError(f"{where}: unknown key {key!r}")
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{where}: must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _positive(value: Any, where: str, allow_zero: bool = False) -> float:
+    x = _number(value, where)
+    if x < 0 or (x == 0 and not allow_zero):
+        raise InputError(f"{where}: must be {'>= 0' if allow_zero else '> 0'}, got {x}")
+    return x
+
+
+def _integer(value: Any, where: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InputError(f"{where}: must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+def _vec3(value: Any, where: str) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != 3:
+        raise InputError(f"{where}: must be a list of 3 numbers")
+    return np.array([_number(v, where) for v in value])
+
+
+def _pair(value: Any, where: str) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise InputError(f"{where}: must be a list [low, high]")
+    low, high = (_number(v, where) for v in value)
+    if not low < high:
+        raise InputError(f"{where}: empty range {value}")
+    return (low, high)
