@@ -1,0 +1,185 @@
+"""Run OpenSim on a model (and a motion) in a separate process and read back its answers.
+
+OpenSim (the ``opensim`` package) bundles its own CasADi and must not be imported in a
+process that has imported ``casadi``; sitstand's dynamics use ``casadi``.  So this module
+never imports ``opensim``: it writes a job file, starts ``_opensim_worker.py`` (by file
+path, with the same Python interpreter), and parses its JSON result.
+
+Two ways to get OpenSim's inverse dynamics:
+
+* ``motion=`` a ``.mot`` of coordinates: OpenSim's ``InverseDynamicsTool`` (no low-pass
+  filter), which fits splines to the coordinates and differentiates them — the path a
+  user of the GUI takes;
+* ``states=`` exact ``(time, q, qd, qdd)``: OpenSim's ``InverseDynamicsSolver`` at those
+  states, no splines — separates modelling differences from differentiation error.
+
+OpenSim's inverse dynamics ignores constraint forces (its multipliers are zero); loads
+that close a loop must be given as external loads.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+WORKER = Path(__file__).with_name("_opensim_worker.py")
+EXIT_NO_OPENSIM = 3  # the worker's status when ``import opensim`` fails
+
+
+class OpenSimUnavailable(RuntimeError):
+    """``opensim`` cannot be imported by the worker's interpreter."""
+
+
+class OpenSimError(RuntimeError):
+    """The OpenSim worker failed (the message ends with its last stderr lines)."""
+
+
+@dataclass(frozen=True)
+class GeneralisedForces:
+    """A table of OpenSim's inverse-dynamics output.
+
+    Attributes:
+        time: shape (N,), s.
+        labels: column names (the tool: ``<coordinate>_moment`` / ``_force``; the solver:
+            the coordinate names).
+        data: shape (N, n), N·m for rotational and N for translational coordinates.
+    """
+
+    time: np.ndarray
+    labels: tuple[str, ...]
+    data: np.ndarray
+
+    def column(self, coordinate: str) -> np.ndarray:
+        """The series of one coordinate, shape (N,), by coordinate or column name."""
+        for key in (coordinate, f"{coordinate}_moment", f"{coordinate}_force"):
+            if key in self.labels:
+                return self.data[:, self.labels.index(key)]
+        raise KeyError(f"no column for {coordinate!r} in {self.labels}")
+
+    def columns(self, coordinates: tuple[str, ...] | list[str]) -> np.ndarray:
+        """Several coordinates' series side by side, shape (N, len(coordinates))."""
+        return np.column_stack([self.column(c) for c in coordinates])
+
+
+@dataclass(frozen=True)
+class OpenSimReport:
+    """What the worker found.
+
+    Attributes:
+        version: OpenSim's version string.
+        model: the model as OpenSim read it: ``gravity`` (3), ``coordinates`` (name,
+            motion_type, default_value, value after assembly, joint), ``bodies`` (name,
+            mass kg, mass_center (3) m, inertia (6) kg·m² as Ixx Iyy Izz Ixy Ixz Iyz about
+            the mass centre), ``constraints`` (names), ``n_q``, ``n_u``.
+        tool: the InverseDynamicsTool's output, if a motion was given.
+        solver: the InverseDynamicsSolver's output at exact states, if given.
+        constraint_error: largest position-constraint error at those states (m), if any.
+    """
+
+    version: str
+    model: dict[str, Any]
+    tool: GeneralisedForces | None = None
+    solver: GeneralisedForces | None = None
+    constraint_error: float | None = None
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        return tuple(c["name"] for c in self.model["coordinates"])
+
+    def body(self, name: str) -> dict[str, Any]:
+        """One body's entry of :attr:`model` by name."""
+        for b in self.model["bodies"]:
+            if b["name"] == name:
+                return b
+        raise KeyError(f"no body {name!r} in the OpenSim model")
+
+
+def opensim_check(
+    model: str | Path,
+    motion: str | Path | None = None,
+    external_loads: str | Path | None = None,
+    states: tuple[Any, Any, Any, Any] | None = None,
+    time_range: tuple[float, float] | None = None,
+    python: str | None = None,
+    timeout_s: float = 300.0,
+) -> OpenSimReport:
+    """Load a model in OpenSim (in a subprocess) and optionally run its inverse dynamics.
+
+    Args:
+        model: ``.osim`` file.
+        motion: coordinates file (``.mot``/``.sto``) for the InverseDynamicsTool.
+        external_loads: ExternalLoads ``.xml`` (its data file named relative to it).
+        states: ``(time (N,), q, qd, qdd (N, n))`` for the InverseDynamicsSolver; columns
+            in the model's coordinate order (rad, rad/s, rad/s²; m … for sliders).
+        time_range: ``(t0, t1)`` s for the tool (default: the whole motion).
+        python: interpreter to run the worker (default: this one).
+        timeout_s: give up after this long.
+
+    Raises:
+        OpenSimUnavailable: the interpreter cannot import ``opensim``.
+        OpenSimError: OpenSim failed (message includes its stderr).
+    """
+    with tempfile.TemporaryDirectory(prefix="sitstand-opensim-") as tmp:
+        folder = Path(tmp)
+        job: dict[str, Any] = {
+            "model": str(Path(model).resolve()),
+            "output": str(folder / "result.json"),
+            "workdir": str(folder / "work"),
+            "motion": str(Path(motion).resolve()) if motion is not None else None,
+            "external_loads": str(Path(external_loads).resolve()) if external_loads else None,
+            "time_range": list(time_range) if time_range is not None else None,
+            "states": None,
+        }
+        if states is not None:
+            time, q, qd, qdd = (np.asarray(x, dtype=float) for x in states)
+            q, qd, qdd = (x.reshape(time.shape[0], -1) for x in (q, qd, qdd))
+            np.savez(folder / "states.npz", time=time, q=q, qd=qd, qdd=qdd)
+            job["states"] = str(folder / "states.npz")
+        (folder / "job.json").write_text(json.dumps(job))
+        proc = subprocess.run(
+            [python or sys.executable, str(WORKER), str(folder / "job.json")],
+            capture_output=True, text=True, timeout=timeout_s, cwd=folder,
+        )
+        if proc.returncode == EXIT_NO_OPENSIM:
+            raise OpenSimUnavailable(proc.stderr.strip().splitlines()[-1])
+        if proc.returncode != 0:
+            tail = " | ".join(proc.stderr.strip().splitlines()[-5:])
+            raise OpenSimError(f"OpenSim worker failed (status {proc.returncode}): {tail}")
+        result = json.loads((folder / "result.json").read_text())
+    solver = result.get("solver")
+    return OpenSimReport(
+        version=result["opensim_version"],
+        model=result["model"],
+        tool=_table(result.get("tool")),
+        solver=_table(solver),
+        constraint_error=solver.get("constraint_error") if solver else None,
+    )
+
+
+def opensim_available(python: str | None = None) -> tuple[bool, str]:
+    """Whether ``opensim`` imports in a fresh interpreter, and why not if it does not."""
+    proc = subprocess.run(
+        [python or sys.executable, "-c", "import opensim; print(opensim.__version__)"],
+        capture_output=True, text=True, timeout=120,
+    )
+    if proc.returncode == 0:
+        return True, proc.stdout.strip()
+    lines = proc.stderr.strip().splitlines()
+    return False, lines[-1] if lines else f"exit status {proc.returncode}"
+
+
+def _table(raw: dict[str, Any] | None) -> GeneralisedForces | None:
+    if raw is None:
+        return None
+    return GeneralisedForces(
+        time=np.asarray(raw["time"], dtype=float),
+        labels=tuple(raw["labels"]),
+        data=np.asarray(raw["data"], dtype=float).reshape(len(raw["time"]), len(raw["labels"])),
+    )

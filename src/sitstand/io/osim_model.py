@@ -1,0 +1,410 @@
+"""OpenSim 4 model files (``.osim``) generated from a sitstand chain, without OpenSim.
+
+The model is the chain itself, joint for joint, so that a sitstand motion plays in the
+OpenSim GUI and OpenSim's inverse dynamics can be compared with ours:
+
+* one OpenSim ``Body`` per link, its frame **equal to the chain's DH frame i** (so the
+  mass, centre of mass and inertia about the centre of mass are copied unchanged);
+* one ``PinJoint`` per revolute joint and one ``SliderJoint`` per prismatic joint, named
+  ``<joint>_joint``, each with one ``Coordinate`` named exactly as the sitstand joint
+  (``ankle``, ``knee``, ``hip``; with the device also ``shoulder``, ``device``).  The
+  coordinate's value is the DH joint variable: radians (degrees in a ``.mot`` with
+  ``inDegrees=yes``) for revolute joints, metres for prismatic ones;
+* gravity as in the chain ((0, -9.81, 0): y up); the ground frame is the chain's frame 0
+  (at the ankle).
+
+How a modified-DH row becomes an OpenSim joint (Craig:
+``T = Rot_x(alpha) · Trans_x(a) · Rot_z(theta0 + q) · Trans_z(d0 + q)``):
+
+* ``Rot_x`` and ``Trans_x`` commute, so the parent offset frame sits at ``(a, 0, 0)`` in
+  the previous body, oriented ``Rot_x(alpha) · Rot_z(theta0)`` (XYZ body-fixed angles
+  ``(alpha, 0, theta0)``);
+* a ``PinJoint`` turns about the z axis of its frames, as DH does; the constant offset
+  ``d0`` becomes the child offset frame at ``(0, 0, -d0)`` in the child body;
+* a ``SliderJoint`` slides along the x axis of its frames, so both offset frames carry
+  an extra ``Rot_y(-pi/2)`` (which maps x onto z): the slide then runs along the DH z
+  axis, and ``d0`` again goes into the child offset frame.
+
+The device (thesis Table 4.1, the human+device six-bar) adds two bodies: a sleeve pinned
+at the shoulders (row 4: ``a = l34``, the HAT's length, revolute ``shoulder``) and a rod
+sliding in it (row 5: ``alpha = -pi/2``, prismatic ``device``; because of that twist the
+slide runs along the sleeve frame's y axis).  Frame 5's origin is the rod's tip, ``d5``
+from the shoulder; a ``PointConstraint`` pins it to its point on the ground.  OpenSim's
+inverse dynamics ignores constraint forces (its multipliers are taken as zero), so its
+generalised forces are those of the open five-link chain, plus whatever external loads
+are given; see ``tests/test_osim_export.py`` for how the loop's force is compared.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sitstand.errors import InputError
+from sitstand.mechanism.chain import Chain, Joint, JointType, Link, validate
+
+OSIM_VERSION = "40000"
+"""The document version written (OpenSim 4.0 layout; read by every 4.x)."""
+
+SHOULDER = "shoulder"
+DEVICE = "device"
+
+
+@dataclass(frozen=True)
+class DeviceSpec:
+    """The assistive device of the six-bar: a sleeve at the shoulders and a sliding rod.
+
+    Attributes:
+        ground_point: shape (3,), m, ground frame: where the rod's tip is pinned.
+        sleeve: inertial data of body 4, in frame 4 (origin at the shoulders, y axis
+            along the device towards the tip).
+        rod: inertial data of body 5, in frame 5 (origin at the tip, z axis along the
+            device pointing away from the shoulders; the rod lies along -z).
+        sleeve_length_m: drawn length of the sleeve (visual only), m.
+        rod_length_m: drawn length of the rod (visual only), m.
+    """
+
+    ground_point: Any
+    sleeve: Link = field(default_factory=lambda: Link(mass=0.0))
+    rod: Link = field(default_factory=lambda: Link(mass=0.0))
+    sleeve_length_m: float = 0.4
+    rod_length_m: float = 0.6
+
+
+def six_bar_chain(human: Chain, device: DeviceSpec) -> Chain:
+    """The human chain extended by the device's two rows (Table 4.1) as an open chain.
+
+    Row 4 (``shoulder``, revolute) takes the human's end frame (the shoulders) as its
+    fixed part; row 5 (``device``, prismatic) has ``alpha = -pi/2``.  Joint variables are
+    ``(theta1, theta2, theta3, theta4, d5)``; the loop closes when frame 5's origin is at
+    ``device.ground_point``.  The result has no end frame.
+    """
+    if human.end is None:
+        raise InputError(f"{human.name}: chain has no end frame (the shoulders) for the device")
+    end = human.end
+    shoulder = Joint(
+        SHOULDER, JointType.REVOLUTE, alpha=end.alpha, a=end.a, d=end.d, theta=end.theta,
+        link=device.sleeve,
+    )
+    slide = Joint(DEVICE, JointType.PRISMATIC, alpha=-math.pi / 2, link=device.rod)
+    return Chain(
+        name=f"{human.name}+device", joints=human.joints + (shoulder, slide),
+        gravity=human.gravity, end=None,
+    )
+
+
+def device_closure(
+    human: Chain, device: DeviceSpec, q_human: Sequence[float] | np.ndarray
+) -> tuple[float, float]:
+    """The device's coordinates ``(theta4 rad, d5 m)`` that close the loop at a human pose.
+
+    Planar: the shoulders, the ground point and the sleeve's y axis lie in one plane
+    normal to the shoulder axis (as for the sagittal six-bar).
+    """
+    chain = six_bar_chain(human, device)
+    q = np.concatenate([np.asarray(q_human, dtype=float), [0.0, 0.0]])
+    R, p = _numeric_frames(chain, q)[3]
+    w = R.T @ (np.asarray(device.ground_point, dtype=float) - p)
+    # Rot_z(theta4) maps frame 4's y axis to (-sin, cos, 0); it must point along w.
+    return math.atan2(-w[0], w[1]), float(math.hypot(w[0], w[1]))
+
+
+# --- XML -------------------------------------------------------------------------------
+
+def osim_model_xml(
+    chain: Chain,
+    name: str | None = None,
+    device: DeviceSpec | None = None,
+    default_q: Sequence[float] | None = None,
+) -> str:
+    """The OpenSim model of a chain (and optionally the device) as ``.osim`` XML text.
+
+    Args:
+        chain: an open chain pinned at the ground (the human: :func:`human_chain`).
+        name: the model's name (default: the chain's).
+        device: add the sleeve, the rod and the tip's ``PointConstraint`` (the six-bar).
+        default_q: the pose the model opens in, one value per chain joint (rad / m);
+            with a device, the device's two coordinates are solved from it
+            (:func:`device_closure`).  Default: all zeros.
+
+    Returns:
+        the XML document (UTF-8 text).
+    """
+    validate(chain, source=chain.name)
+    n_human = chain.n
+    q0 = np.zeros(n_human) if default_q is None else np.asarray(default_q, dtype=float)
+    if q0.shape != (n_human,) or not np.all(np.isfinite(q0)):
+        raise InputError(f"default_q: expected {n_human} finite numbers, got {list(q0)}")
+    full = chain
+    if device is not None:
+        ground_point = np.asarray(device.ground_point, dtype=float)
+        if ground_point.shape != (3,) or not np.all(np.isfinite(ground_point)):
+            raise InputError("device.ground_point: must be 3 finite numbers (m)")
+        full = six_bar_chain(chain, device)
+        validate(full, source=full.name)
+        q0 = np.concatenate([q0, device_closure(chain, device, q0)])
+    names = [_body_name(j) for j in full.joints]
+    if len(set(names)) != len(names):
+        raise InputError(f"{chain.name}: body names are not unique: {names}")
+
+    doc = ET.Element("OpenSimDocument", Version=OSIM_VERSION)
+    model = _sub(doc, "Model", name=name or chain.name)
+    _text(model, "credits", "Generated by sitstand.io.osim_model from a modified-DH chain")
+    _text(model, "publications", "")
+    _text(model, "length_units", "meters")
+    _text(model, "force_units", "N")
+    _text(model, "gravity", _vec(chain.gravity))
+    ground = _sub(model, "Ground", name="ground")
+    _frame_geometry(ground, 0.2)
+
+    bodies = _sub(_sub(model, "BodySet", name="bodyset"), "objects")
+    for i, joint in enumerate(full.joints):
+        segment = _segment_vector(full, i, device)
+        _body(bodies, names[i], joint.link, segment)
+
+    joints = _sub(_sub(model, "JointSet", name="jointset"), "objects")
+    for i, joint in enumerate(full.joints):
+        parent = "/ground" if i == 0 else f"/bodyset/{names[i - 1]}"
+        _joint(joints, joint, parent, f"/bodyset/{names[i]}", float(q0[i]))
+
+    constraints = _sub(_sub(model, "ConstraintSet", name="constraintset"), "objects")
+    if device is not None:
+        c = _sub(constraints, "PointConstraint", name="device_tip_on_ground")
+        _text(c, "socket_body_1", "/ground")
+        _text(c, "socket_body_2", f"/bodyset/{names[-1]}")
+        _text(c, "location_body_1", _vec(device.ground_point))
+        _text(c, "location_body_2", "0 0 0")
+    _sub(_sub(model, "ForceSet", name="forceset"), "objects")
+    ET.indent(doc, space="\t")
+    return '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode") + "\n"
+
+
+def write_osim(
+    path: str | Path,
+    chain: Chain,
+    name: str | None = None,
+    device: DeviceSpec | None = None,
+    default_q: Sequence[float] | None = None,
+) -> Path:
+    """Write :func:`osim_model_xml` to ``path`` (a ``.osim`` file); returns the path."""
+    path = Path(path)
+    path.write_text(osim_model_xml(chain, name=name, device=device, default_q=default_q))
+    return path
+
+
+@dataclass(frozen=True)
+class ExternalForceSpec:
+    """One force of an OpenSim external-loads file (``ExternalForce``).
+
+    Attributes:
+        name: the force's name.
+        body: the model body it acts on (``"rod"``, ``"shank"`` …).
+        prefix: column prefix ``P`` in the data file (the layout of
+            :mod:`sitstand.io.opensim_files`): ``Pground_force_v{x,y,z}`` force (N),
+            ``Pground_force_p{x,y,z}`` point (m), both in the ground frame, and, if
+            ``torque``, ``Pground_torque_{x,y,z}`` (N·m).
+        torque: whether the data file has torque columns for it.
+    """
+
+    name: str
+    body: str
+    prefix: str
+    torque: bool = False
+
+
+def external_loads_xml(forces: Sequence[ExternalForceSpec], datafile: str) -> str:
+    """An OpenSim ``ExternalLoads`` document for a data file (``.mot``) of ground reactions.
+
+    Forces and points are expressed in the ground frame; ``datafile`` is written as given
+    (a name relative to the XML file's folder is what the GUI expects).
+    """
+    doc = ET.Element("OpenSimDocument", Version=OSIM_VERSION)
+    loads = _sub(doc, "ExternalLoads", name="externalloads")
+    objects = _sub(loads, "objects")
+    for f in forces:
+        e = _sub(objects, "ExternalForce", name=f.name)
+        _text(e, "applied_to_body", f.body)
+        _text(e, "force_expressed_in_body", "ground")
+        _text(e, "point_expressed_in_body", "ground")
+        _text(e, "force_identifier", f"{f.prefix}ground_force_v")
+        _text(e, "point_identifier", f"{f.prefix}ground_force_p")
+        if f.torque:
+            _text(e, "torque_identifier", f"{f.prefix}ground_torque_")
+        _text(e, "data_source_name", datafile)
+    _sub(loads, "groups")
+    _text(loads, "datafile", datafile)
+    ET.indent(doc, space="\t")
+    return '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode") + "\n"
+
+
+# --- pieces ----------------------------------------------------------------------------
+
+_BODY_NAMES = {"ankle": "shank", "knee": "thigh", "hip": "hat", SHOULDER: "sleeve", DEVICE: "rod"}
+
+
+def _body_name(joint: Joint) -> str:
+    """The body a joint moves: the study's segment names, else ``<joint>_link``."""
+    return _BODY_NAMES.get(joint.name, f"{joint.name}_link")
+
+
+def _sub(parent: ET.Element, tag: str, **attrs: str) -> ET.Element:
+    return ET.SubElement(parent, tag, attrs)
+
+
+def _text(parent: ET.Element, tag: str, text: str) -> ET.Element:
+    e = ET.SubElement(parent, tag)
+    e.text = text
+    return e
+
+
+def _num(x: Any) -> str:
+    return repr(float(x))  # shortest text that reads back to the same double
+
+
+def _vec(v: Any) -> str:
+    return " ".join(_num(x) for x in np.asarray(v, dtype=float).ravel())
+
+
+def _frame_geometry(parent: ET.Element, scale: float) -> None:
+    g = _sub(parent, "FrameGeometry", name="frame_geometry")
+    _text(g, "socket_frame", "..")
+    _text(g, "scale_factors", _vec([scale] * 3))
+
+
+def _body(parent: ET.Element, name: str, link: Link, segment: np.ndarray) -> None:
+    b = _sub(parent, "Body", name=name)
+    _frame_geometry(b, 0.1)
+    length = float(np.linalg.norm(segment))
+    if length > 1e-9:
+        # The drawing: an ellipsoid along the segment, on a frame at its midpoint.
+        components = _sub(b, "components")
+        f = _sub(components, "PhysicalOffsetFrame", name=f"{name}_geometry_frame")
+        _text(f, "socket_parent", "..")
+        _text(f, "translation", _vec(segment / 2))
+        _text(f, "orientation", _vec(_xyz_angles_aligning_x(segment / length)))
+        geometry = _sub(f, "attached_geometry")
+        e = _sub(geometry, "Ellipsoid", name=f"{name}_geometry")
+        _text(e, "socket_frame", "..")
+        _text(e, "radii", _vec([length / 2, 0.04, 0.04]))
+    I = np.asarray(link.inertia, dtype=float)
+    _text(b, "mass", _num(link.mass))
+    _text(b, "mass_center", _vec(link.com))
+    _text(b, "inertia", _vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+
+
+def _joint(parent: ET.Element, joint: Joint, parent_path: str, child_path: str, q0: float) -> None:
+    revolute = joint.type is JointType.REVOLUTE
+    j = _sub(parent, "PinJoint" if revolute else "SliderJoint", name=f"{joint.name}_joint")
+    _text(j, "socket_parent_frame", "parent_offset")
+    _text(j, "socket_child_frame", "child_offset")
+    c = _sub(_sub(j, "coordinates"), "Coordinate", name=joint.name)
+    _text(c, "default_value", _num(q0))
+    low, high = (-2 * math.pi, 2 * math.pi) if revolute else (-2.0, 2.0)
+    _text(c, "range", _vec([min(low, q0), max(high, q0)]))
+    _text(c, "clamped", "false")
+    _text(c, "locked", "false")
+    frames = _sub(j, "frames")
+    alpha, a, d0, theta0 = (float(x) for x in (joint.alpha, joint.a, joint.d, joint.theta))
+    # Parent side: Rot_x(alpha)·Trans_x(a)·Rot_z(theta0) (Rot_x and Trans_x commute); a
+    # slider also turns x onto z (Rot_y(-pi/2)) so that it slides along the DH z axis.
+    R_parent = _rot_x(alpha) @ _rot_z(theta0)
+    R_slide = np.eye(3) if revolute else _rot_y(-math.pi / 2)
+    _offset_frame(frames, "parent_offset", parent_path, [a, 0.0, 0.0], R_parent @ R_slide)
+    # Child side: the constant offset d0 along z, then the same x-onto-z turn.
+    _offset_frame(frames, "child_offset", child_path, [0.0, 0.0, -d0], R_slide)
+
+
+def _offset_frame(
+    parent: ET.Element, name: str, socket: str, translation: Any, R: np.ndarray
+) -> None:
+    f = _sub(parent, "PhysicalOffsetFrame", name=name)
+    _text(f, "socket_parent", socket)
+    _text(f, "translation", _vec(translation))
+    _text(f, "orientation", _vec(_xyz_angles(R)))
+
+
+def _segment_vector(chain: Chain, i: int, device: DeviceSpec | None) -> np.ndarray:
+    """What to draw for body i, in its frame: from its origin to the next joint's."""
+    joint = chain.joints[i]
+    if device is not None and joint.name == SHOULDER:
+        return np.array([0.0, device.sleeve_length_m, 0.0])
+    if device is not None and joint.name == DEVICE:
+        return np.array([0.0, 0.0, -device.rod_length_m])
+    nxt = chain.joints[i + 1] if i + 1 < chain.n else chain.end
+    if nxt is None:
+        return np.zeros(3)
+    alpha, a, d = float(nxt.alpha), float(nxt.a), float(nxt.d)
+    return np.array([a, -math.sin(alpha) * d, math.cos(alpha) * d])
+
+
+def _rot_x(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _rot_y(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rot_z(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _xyz_angles(R: np.ndarray) -> np.ndarray:
+    """Body-fixed X-Y-Z angles (OpenSim's ``orientation``): R = Rx(a)·Ry(b)·Rz(c)."""
+    b = math.asin(max(-1.0, min(1.0, R[0, 2])))
+    a = math.atan2(-R[1, 2], R[2, 2])
+    c = math.atan2(-R[0, 1], R[0, 0])
+    angles = np.array([a, b, c])
+    return np.where(np.abs(angles) < 1e-15, 0.0, angles)
+
+
+def _xyz_angles_aligning_x(u: np.ndarray) -> np.ndarray:
+    """Angles of a rotation that takes the x axis onto the unit vector u."""
+    x = np.array([1.0, 0.0, 0.0])
+    axis = np.cross(x, u)
+    s, c = float(np.linalg.norm(axis)), float(np.dot(x, u))
+    if s < 1e-12:
+        return np.zeros(3) if c > 0 else np.array([0.0, 0.0, math.pi])
+    k = axis / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    R = np.eye(3) + s * K + (1 - c) * K @ K
+    return _xyz_angles(R)
+
+
+def _numeric_frames(chain: Chain, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Ground poses (R, p) of frames 1..n at numeric q (NumPy; no CasADi needed)."""
+    R, p = np.eye(3), np.zeros(3)
+    out = []
+    for joint, qi in zip(chain.joints, q):
+        alpha, a = float(joint.alpha), float(joint.a)
+        d, theta = float(joint.d), float(joint.theta)
+        if joint.type is JointType.REVOLUTE:
+            theta += qi
+        else:
+            d += qi
+        p = p + R @ np.array([a, -math.sin(alpha) * d, math.cos(alpha) * d])
+        R = R @ _rot_x(alpha) @ _rot_z(theta)
+        out.append((R, p))
+    return out
+
+
+__all__ = [
+    "DEVICE",
+    "SHOULDER",
+    "DeviceSpec",
+    "ExternalForceSpec",
+    "device_closure",
+    "external_loads_xml",
+    "osim_model_xml",
+    "six_bar_chain",
+    "write_osim",
+]
