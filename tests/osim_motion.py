@@ -1,14 +1,8 @@
-"""Motions with exact derivatives, and a minimal .mot writer, for the OpenSim export tests.
-
-The .mot writer is here only because ``sitstand.io.opensim_files`` (another engineer's
-module) was not committed when these tests were written; it writes the plain OpenSim
-storage layout (header, ``endheader``, tab-separated columns, the first ``time``).
-"""
+"""Motions with exact derivatives for the OpenSim export tests."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -95,28 +89,3 @@ def _rise_symbolic(
         for k in range(1, 4):
             q = q + ca.DM(c[k - 1]) * ca.sin(k * w * t)
     return q
-
-
-def write_mot(
-    path: Path,
-    time: np.ndarray,
-    names: Sequence[str],
-    data: np.ndarray,
-    in_degrees: bool,
-    name: str = "Coordinates",
-) -> Path:
-    """Write an OpenSim storage file; values as given (convert degrees before)."""
-    data = np.asarray(data, dtype=float).reshape(len(time), len(names))
-    lines = [
-        name,
-        "version=1",
-        f"nRows={len(time)}",
-        f"nColumns={len(names) + 1}",
-        f"inDegrees={'yes' if in_degrees else 'no'}",
-        "endheader",
-        "\t".join(["time", *names]),
-    ]
-    for k in range(len(time)):
-        lines.append("\t".join(repr(float(x)) for x in (time[k], *data[k])))
-    path.write_text("\n".join(lines) + "\n")
-    return path

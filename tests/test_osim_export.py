@@ -21,7 +21,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-from osim_motion import SEATED, rise, six_bar_motion, write_mot
+from osim_motion import SEATED, rise, six_bar_motion
 from random_chains import random_chain
 
 from sitstand.body.human import Subject, human_chain, three_link_body
@@ -29,11 +29,16 @@ from sitstand.dynamics.compiled import InverseDynamics
 from sitstand.dynamics.newton_euler import PointForce, rnea
 from sitstand.errors import InputError
 from sitstand.io.opensim_check import WORKER, opensim_available, opensim_check
+from sitstand.io.opensim_files import (
+    GroundReaction,
+    write_coordinates,
+    write_external_loads,
+    write_external_loads_xml,
+)
 from sitstand.io.osim_model import (
     DeviceSpec,
-    ExternalForceSpec,
+    PinToPoint,
     device_closure,
-    external_loads_xml,
     osim_model_xml,
     six_bar_chain,
     write_osim,
@@ -80,10 +85,11 @@ def _at(time: np.ndarray, wanted: np.ndarray) -> np.ndarray:
 
 
 def _write_motion(path: Path, chain: Chain, time: np.ndarray, q: np.ndarray) -> Path:
-    values = np.array(q, dtype=float)
-    rotational = [j.is_revolute for j in chain.joints]
-    values[:, rotational] = np.degrees(values[:, rotational])
-    return write_mot(path, time, chain.joint_names, values, in_degrees=True)
+    """The coordinates as a .mot in degrees (sliders in metres), by sitstand's writer."""
+    columns = {name: q[:, i] for i, name in enumerate(chain.joint_names)}
+    sliders = [j.name for j in chain.joints if not j.is_revolute]
+    write_coordinates(path, time, columns, translational=sliders)
+    return path
 
 
 # --- the model as OpenSim reads it -------------------------------------------------------
@@ -182,12 +188,9 @@ def test_six_bar_model_and_its_loop_force(opensim, human, device, tmp_path):
 
     model = write_osim(tmp_path / "six_bar.osim", human, device=device, default_q=Q[0, :3])
     motion = _write_motion(tmp_path / "motion.mot", six, time, Q)
-    columns = [f"device_ground_force_{c}{a}" for c in "vp" for a in "xyz"]
-    grf = np.column_stack([force, np.tile(GROUND_POINT, (len(time), 1))])
-    write_mot(tmp_path / "grf.mot", time, columns, grf, in_degrees=False, name="ExternalLoads")
-    loads = tmp_path / "loads.xml"
-    loads.write_text(external_loads_xml([ExternalForceSpec("device_tip", "rod", "device_")],
-                                        "grf.mot"))
+    reaction = GroundReaction(force, np.tile(GROUND_POINT, (len(time), 1)), np.zeros_like(force))
+    write_external_loads(tmp_path / "grf.mot", time, {"device": reaction})
+    loads = write_external_loads_xml(tmp_path / "loads.xml", "grf.mot", {"device": "rod"})
 
     report = opensim_check(model, motion=motion, external_loads=loads,
                            states=(time, Q, QD, QDD), time_range=(0.0, DURATION))
@@ -256,15 +259,16 @@ def test_bad_input_is_refused(human, device):
         osim_model_xml(human, device=DeviceSpec((math.nan, 0.0, 0.0)))
 
 
-def test_external_loads_document(tmp_path):
-    text = external_loads_xml([ExternalForceSpec("feet", "shank", "feet_", torque=True)], "g.mot")
-    force = ET.fromstring(text).find("ExternalLoads/objects/ExternalForce")
-    assert force is not None and force.get("name") == "feet"
-    assert force.findtext("applied_to_body") == "shank"
-    assert force.findtext("force_identifier") == "feet_ground_force_v"
-    assert force.findtext("point_identifier") == "feet_ground_force_p"
-    assert force.findtext("torque_identifier") == "feet_ground_torque_"
-    assert force.findtext("data_source_name") == "g.mot"
+def test_loops_write_the_same_model_as_the_device(human, device):
+    """A closed chain's ``.chain`` and ``.loops`` give the device's model exactly."""
+    six = six_bar_chain(human, device)
+    q0 = np.concatenate([SEATED, device_closure(human, device, SEATED)])
+    tip = PinToPoint("device", np.zeros(3), np.asarray(GROUND_POINT), None, "device_tip")
+    via_loops = osim_model_xml(six, name="m", default_q=q0, loops=[tip])
+    via_device = osim_model_xml(human, name="m", device=device, default_q=SEATED)
+    assert via_loops == via_device
+    with pytest.raises(InputError, match="loops.tip"):
+        osim_model_xml(six, default_q=q0, loops=[PinToPoint("elbow", name="tip")])
 
 
 def test_worker_imports_neither_casadi_nor_sitstand():

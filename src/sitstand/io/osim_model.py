@@ -66,15 +66,14 @@ class DeviceSpec:
             along the device towards the tip).
         rod: inertial data of body 5, in frame 5 (origin at the tip, z axis along the
             device pointing away from the shoulders; the rod lies along -z).
-        sleeve_length_m: drawn length of the sleeve (visual only), m.
-        rod_length_m: drawn length of the rod (visual only), m.
+
+    (:mod:`sitstand.mechanism.human_device` builds the same five DH rows with slender
+    rods for the two parts; its ``ClosedChain`` can be written with ``loops=`` instead.)
     """
 
     ground_point: Any
     sleeve: Link = field(default_factory=lambda: Link(mass=0.0))
     rod: Link = field(default_factory=lambda: Link(mass=0.0))
-    sleeve_length_m: float = 0.4
-    rod_length_m: float = 0.6
 
 
 def six_bar_chain(human: Chain, device: DeviceSpec) -> Chain:
@@ -117,31 +116,60 @@ def device_closure(
 
 # --- XML -------------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class PinToPoint:
+    """A cut joint written as an OpenSim ``PointConstraint``.
+
+    The same fields as :class:`sitstand.mechanism.loop.LoopClosure` (whose objects can
+    be passed directly): a point of one link held at a ground point or at a point of
+    another link.  OpenSim's constraint holds all three components; for a planar loop
+    the out-of-plane one holds anyway (it is redundant, which Simbody accepts).
+
+    Attributes:
+        link: name of the joint whose link carries the point.
+        point: shape (3,), m, in that link's frame.
+        ground: shape (3,), m: the ground point, or the point in ``other``'s frame.
+        other: name of a second joint of the chain (its link), or None for the ground.
+        name: the constraint's name.
+    """
+
+    link: str
+    point: Any = field(default_factory=lambda: np.zeros(3))
+    ground: Any = field(default_factory=lambda: np.zeros(3))
+    other: str | None = None
+    name: str = "loop"
+
+
 def osim_model_xml(
     chain: Chain,
     name: str | None = None,
     device: DeviceSpec | None = None,
-    default_q: Sequence[float] | None = None,
+    default_q: Sequence[float] | np.ndarray | None = None,
+    loops: Sequence[Any] = (),
 ) -> str:
     """The OpenSim model of a chain (and optionally the device) as ``.osim`` XML text.
 
     Args:
-        chain: an open chain pinned at the ground (the human: :func:`human_chain`).
+        chain: an open chain pinned at the ground (the human: ``human_chain``; or a
+            closed chain's ``.chain`` with its ``.loops``).
         name: the model's name (default: the chain's).
-        device: add the sleeve, the rod and the tip's ``PointConstraint`` (the six-bar).
+        device: add the sleeve, the rod and the tip's ``PointConstraint`` (the six-bar
+            of :func:`six_bar_chain`).
         default_q: the pose the model opens in, one value per chain joint (rad / m);
             with a device, the device's two coordinates are solved from it
-            (:func:`device_closure`).  Default: all zeros.
+            (:func:`device_closure`).  Default: all zeros.  With ``loops`` it should
+            close them (OpenSim assembles the model to the nearest closed pose).
+        loops: cut joints (:class:`PinToPoint` or ``LoopClosure`` objects) written as
+            ``PointConstraint``s.
 
     Returns:
         the XML document (UTF-8 text).
     """
     validate(chain, source=chain.name)
-    n_human = chain.n
-    q0 = np.zeros(n_human) if default_q is None else np.asarray(default_q, dtype=float)
-    if q0.shape != (n_human,) or not np.all(np.isfinite(q0)):
-        raise InputError(f"default_q: expected {n_human} finite numbers, got {list(q0)}")
-    full = chain
+    q0 = np.zeros(chain.n) if default_q is None else np.asarray(default_q, dtype=float)
+    if q0.shape != (chain.n,) or not np.all(np.isfinite(q0)):
+        raise InputError(f"default_q: expected {chain.n} finite numbers, got {list(q0)}")
+    full, closures = chain, list(loops)
     if device is not None:
         ground_point = np.asarray(device.ground_point, dtype=float)
         if ground_point.shape != (3,) or not np.all(np.isfinite(ground_point)):
@@ -149,6 +177,7 @@ def osim_model_xml(
         full = six_bar_chain(chain, device)
         validate(full, source=full.name)
         q0 = np.concatenate([q0, device_closure(chain, device, q0)])
+        closures.append(PinToPoint(DEVICE, np.zeros(3), ground_point, None, "device_tip"))
     names = [_body_name(j) for j in full.joints]
     if len(set(names)) != len(names):
         raise InputError(f"{chain.name}: body names are not unique: {names}")
@@ -165,8 +194,7 @@ def osim_model_xml(
 
     bodies = _sub(_sub(model, "BodySet", name="bodyset"), "objects")
     for i, joint in enumerate(full.joints):
-        segment = _segment_vector(full, i, device)
-        _body(bodies, names[i], joint.link, segment)
+        _body(bodies, names[i], joint.link, _segment_vector(full, i))
 
     joints = _sub(_sub(model, "JointSet", name="jointset"), "objects")
     for i, joint in enumerate(full.joints):
@@ -174,12 +202,8 @@ def osim_model_xml(
         _joint(joints, joint, parent, f"/bodyset/{names[i]}", float(q0[i]))
 
     constraints = _sub(_sub(model, "ConstraintSet", name="constraintset"), "objects")
-    if device is not None:
-        c = _sub(constraints, "PointConstraint", name="device_tip_on_ground")
-        _text(c, "socket_body_1", "/ground")
-        _text(c, "socket_body_2", f"/bodyset/{names[-1]}")
-        _text(c, "location_body_1", _vec(device.ground_point))
-        _text(c, "location_body_2", "0 0 0")
+    for k, loop in enumerate(closures):
+        _point_constraint(constraints, full, names, loop, k)
     _sub(_sub(model, "ForceSet", name="forceset"), "objects")
     ET.indent(doc, space="\t")
     return '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode") + "\n"
@@ -190,57 +214,14 @@ def write_osim(
     chain: Chain,
     name: str | None = None,
     device: DeviceSpec | None = None,
-    default_q: Sequence[float] | None = None,
+    default_q: Sequence[float] | np.ndarray | None = None,
+    loops: Sequence[Any] = (),
 ) -> Path:
     """Write :func:`osim_model_xml` to ``path`` (a ``.osim`` file); returns the path."""
     path = Path(path)
-    path.write_text(osim_model_xml(chain, name=name, device=device, default_q=default_q))
+    text = osim_model_xml(chain, name=name, device=device, default_q=default_q, loops=loops)
+    path.write_text(text)
     return path
-
-
-@dataclass(frozen=True)
-class ExternalForceSpec:
-    """One force of an OpenSim external-loads file (``ExternalForce``).
-
-    Attributes:
-        name: the force's name.
-        body: the model body it acts on (``"rod"``, ``"shank"`` …).
-        prefix: column prefix ``P`` in the data file (the layout of
-            :mod:`sitstand.io.opensim_files`): ``Pground_force_v{x,y,z}`` force (N),
-            ``Pground_force_p{x,y,z}`` point (m), both in the ground frame, and, if
-            ``torque``, ``Pground_torque_{x,y,z}`` (N·m).
-        torque: whether the data file has torque columns for it.
-    """
-
-    name: str
-    body: str
-    prefix: str
-    torque: bool = False
-
-
-def external_loads_xml(forces: Sequence[ExternalForceSpec], datafile: str) -> str:
-    """An OpenSim ``ExternalLoads`` document for a data file (``.mot``) of ground reactions.
-
-    Forces and points are expressed in the ground frame; ``datafile`` is written as given
-    (a name relative to the XML file's folder is what the GUI expects).
-    """
-    doc = ET.Element("OpenSimDocument", Version=OSIM_VERSION)
-    loads = _sub(doc, "ExternalLoads", name="externalloads")
-    objects = _sub(loads, "objects")
-    for f in forces:
-        e = _sub(objects, "ExternalForce", name=f.name)
-        _text(e, "applied_to_body", f.body)
-        _text(e, "force_expressed_in_body", "ground")
-        _text(e, "point_expressed_in_body", "ground")
-        _text(e, "force_identifier", f"{f.prefix}ground_force_v")
-        _text(e, "point_identifier", f"{f.prefix}ground_force_p")
-        if f.torque:
-            _text(e, "torque_identifier", f"{f.prefix}ground_torque_")
-        _text(e, "data_source_name", datafile)
-    _sub(loads, "groups")
-    _text(loads, "datafile", datafile)
-    ET.indent(doc, space="\t")
-    return '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode") + "\n"
 
 
 # --- pieces ----------------------------------------------------------------------------
@@ -329,18 +310,41 @@ def _offset_frame(
     _text(f, "orientation", _vec(_xyz_angles(R)))
 
 
-def _segment_vector(chain: Chain, i: int, device: DeviceSpec | None) -> np.ndarray:
-    """What to draw for body i, in its frame: from its origin to the next joint's."""
-    joint = chain.joints[i]
-    if device is not None and joint.name == SHOULDER:
-        return np.array([0.0, device.sleeve_length_m, 0.0])
-    if device is not None and joint.name == DEVICE:
-        return np.array([0.0, 0.0, -device.rod_length_m])
+def _segment_vector(chain: Chain, i: int) -> np.ndarray:
+    """What to draw for body i, in its frame: from its origin to the next joint's.
+
+    Where the next joint sits at the origin (the device's sleeve, whose slider starts at
+    the shoulder) or there is none (the rod), draw a uniform bar through the centre of
+    mass instead: from the origin to twice the centre of mass.
+    """
     nxt = chain.joints[i + 1] if i + 1 < chain.n else chain.end
-    if nxt is None:
-        return np.zeros(3)
-    alpha, a, d = float(nxt.alpha), float(nxt.a), float(nxt.d)
-    return np.array([a, -math.sin(alpha) * d, math.cos(alpha) * d])
+    vector = np.zeros(3)
+    if nxt is not None:
+        alpha, a, d = float(nxt.alpha), float(nxt.a), float(nxt.d)
+        vector = np.array([a, -math.sin(alpha) * d, math.cos(alpha) * d])
+    if np.linalg.norm(vector) < 1e-9:
+        vector = 2 * np.asarray(chain.joints[i].link.com, dtype=float)
+    return vector
+
+
+def _point_constraint(
+    parent: ET.Element, chain: Chain, names: list[str], loop: Any, k: int
+) -> None:
+    label = str(getattr(loop, "name", "") or f"loop{k}")
+    try:
+        body = names[chain.index(loop.link)]
+        other = None if loop.other is None else names[chain.index(loop.other)]
+    except KeyError as exc:
+        raise InputError(f"loops.{label}: {exc.args[0]}") from None
+    point, ground = (np.asarray(x, dtype=float) for x in (loop.point, loop.ground))
+    if point.shape != (3,) or ground.shape != (3,):
+        raise InputError(f"loops.{label}: point and ground must be 3 numbers each (m)")
+    c = _sub(parent, "PointConstraint", name=f"{label.replace('-', '_')}_on_"
+             f"{'ground' if other is None else other}")
+    _text(c, "socket_body_1", "/ground" if other is None else f"/bodyset/{other}")
+    _text(c, "socket_body_2", f"/bodyset/{body}")
+    _text(c, "location_body_1", _vec(ground))
+    _text(c, "location_body_2", _vec(point))
 
 
 def _rot_x(t: float) -> np.ndarray:
@@ -401,9 +405,8 @@ __all__ = [
     "DEVICE",
     "SHOULDER",
     "DeviceSpec",
-    "ExternalForceSpec",
+    "PinToPoint",
     "device_closure",
-    "external_loads_xml",
     "osim_model_xml",
     "six_bar_chain",
     "write_osim",
