@@ -259,6 +259,14 @@ def test_bad_input_is_refused(human, device):
         osim_model_xml(human, device=DeviceSpec((math.nan, 0.0, 0.0)))
 
 
+def test_missing_files_are_refused_before_opensim_starts(tmp_path):
+    with pytest.raises(InputError, match="no such model file"):
+        opensim_check(tmp_path / "absent.osim")
+    model = write_osim(tmp_path / "m.osim", random_chain(0, 2))
+    with pytest.raises(InputError, match="no such motion file"):
+        opensim_check(model, motion=tmp_path / "absent.mot")
+
+
 def test_loops_write_the_same_model_as_the_device(human, device):
     """A closed chain's ``.chain`` and ``.loops`` give the device's model exactly."""
     six = six_bar_chain(human, device)

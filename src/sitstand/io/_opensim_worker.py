@@ -205,7 +205,8 @@ def main(argv: list[str]) -> int:
             result["solver"] = _run_solver(osim, job)
     except Exception as exc:
         traceback.print_exc(file=sys.stderr)
-        print(f"opensim worker: {type(exc).__name__}: {exc}", file=sys.stderr)
+        message = " ".join(str(exc).split())  # one line: OpenSim's messages span several
+        print(f"opensim worker: {type(exc).__name__}: {message}", file=sys.stderr)
         return 1
     Path(job["output"]).write_text(json.dumps(result))
     return 0

@@ -15,6 +15,12 @@ Two ways to get OpenSim's inverse dynamics:
 
 OpenSim's inverse dynamics ignores constraint forces (its multipliers are zero); loads
 that close a loop must be given as external loads.
+
+Measured with ``tests/test_osim_export.py`` (OpenSim 4.6): the solver matches sitstand's
+Newton–Euler to 5e-13 N·m; the tool on a 100 Hz ``.mot`` padded by 0.25 s beyond the
+window to 1e-6 N·m (2e-5 at 50 Hz, 3e-8 at 200 Hz), but to only ~1 N·m near the ends
+when the file stops where the window does (the splines' end conditions).  One call costs
+about 0.3 s, mostly OpenSim's start-up.
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from sitstand.errors import InputError
+
 WORKER = Path(__file__).with_name("_opensim_worker.py")
 EXIT_NO_OPENSIM = 3  # the worker's status when ``import opensim`` fails
 
@@ -38,7 +46,15 @@ class OpenSimUnavailable(RuntimeError):
 
 
 class OpenSimError(RuntimeError):
-    """The OpenSim worker failed (the message ends with its last stderr lines)."""
+    """The OpenSim worker failed: the message is its one-line summary.
+
+    Attributes:
+        stderr: everything the worker printed on stderr (OpenSim's log, the traceback).
+    """
+
+    def __init__(self, message: str, stderr: str = "") -> None:
+        super().__init__(message)
+        self.stderr = stderr
 
 
 @dataclass(frozen=True)
@@ -123,9 +139,13 @@ def opensim_check(
         timeout_s: give up after this long.
 
     Raises:
+        InputError: a named file does not exist.
         OpenSimUnavailable: the interpreter cannot import ``opensim``.
-        OpenSimError: OpenSim failed (message includes its stderr).
+        OpenSimError: OpenSim failed (its stderr is kept in the exception).
     """
+    for label, path in (("model", model), ("motion", motion), ("external_loads", external_loads)):
+        if path is not None and not Path(path).is_file():
+            raise InputError(f"{path}: no such {label} file")
     with tempfile.TemporaryDirectory(prefix="sitstand-opensim-") as tmp:
         folder = Path(tmp)
         job: dict[str, Any] = {
@@ -150,8 +170,11 @@ def opensim_check(
         if proc.returncode == EXIT_NO_OPENSIM:
             raise OpenSimUnavailable(proc.stderr.strip().splitlines()[-1])
         if proc.returncode != 0:
-            tail = " | ".join(proc.stderr.strip().splitlines()[-5:])
-            raise OpenSimError(f"OpenSim worker failed (status {proc.returncode}): {tail}")
+            lines = proc.stderr.strip().splitlines() or ["(no message)"]
+            summary = next((ln for ln in reversed(lines) if ln.startswith("opensim worker:")),
+                           lines[-1])
+            raise OpenSimError(f"OpenSim failed (status {proc.returncode}): {summary}",
+                               proc.stderr)
         result = json.loads((folder / "result.json").read_text())
     solver = result.get("solver")
     return OpenSimReport(

@@ -33,6 +33,17 @@ from the shoulder; a ``PointConstraint`` pins it to its point on the ground.  Op
 inverse dynamics ignores constraint forces (its multipliers are taken as zero), so its
 generalised forces are those of the open five-link chain, plus whatever external loads
 are given; see ``tests/test_osim_export.py`` for how the loop's force is compared.
+Any other closed chain is written with ``loops=`` (cut joints as ``PointConstraint``s):
+pass a ``ClosedChain``'s ``.chain`` and ``.loops``.
+
+Bodies are drawn as ellipsoids from each frame's origin to the next joint (or, where
+there is none, through the centre of mass); that is for the GUI only.
+
+For OpenSim's InverseDynamicsTool to reproduce our torques, the ``.mot`` must be sampled
+densely and should extend past the analysed window: the tool differentiates splines
+fitted to the samples, and their end conditions are wrong for a motion that still
+accelerates at its ends (measured on a 2 s rise at 100 Hz: 1.3 N·m at the last sample
+without extra samples, 3e-7 N·m with 0.25 s of them; see :mod:`.opensim_check`).
 """
 
 from __future__ import annotations
