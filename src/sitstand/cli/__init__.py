@@ -58,3 +58,4 @@ def main(argv: list[str] | None = None) -> None:
 from sitstand.cli import demo as _demo  # noqa: E402,F401
 from sitstand.cli import inverse_dynamics as _inverse_dynamics  # noqa: E402,F401
 from sitstand.cli import model as _model  # noqa: E402,F401
+from sitstand.cli import segment as _segment  # noqa: E402,F401
