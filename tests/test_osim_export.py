@@ -193,8 +193,17 @@ def test_six_bar_model_and_its_loop_force(opensim, human, device, tmp_path):
     loads = write_external_loads_xml(tmp_path / "loads.xml", "grf.mot", {"device": "rod"})
 
     report = opensim_check(model, motion=motion, external_loads=loads,
-                           states=(time, Q, QD, QDD), time_range=(0.0, DURATION))
+                           states=(time, Q, QD, QDD), time_range=(0.0, DURATION),
+                           tables=[motion, tmp_path / "grf.mot"])
     assert report.coordinate_names == six.joint_names
+    # OpenSim's own reader sees our files' columns (what the GUI matches by name)
+    read = report.tables[str(motion)]
+    assert read["labels"] == list(six.joint_names) and read["n_rows"] == len(time)
+    assert read["in_degrees"] == "yes"
+    read = report.tables[str(tmp_path / "grf.mot")]
+    assert read["labels"][:3] == ["device_ground_force_vx", "device_ground_force_vy",
+                                  "device_ground_force_vz"]
+    assert read["time_range"] == pytest.approx([time[0], time[-1]])
     types = [c["motion_type"] for c in report.model["coordinates"]]
     assert types == ["rotational"] * 4 + ["translational"]
     assert report.model["constraints"] == ["device_tip_on_ground"]

@@ -11,14 +11,16 @@ Usage: ``python _opensim_worker.py JOB.json`` where the job is::
      "motion": path | null,            # .mot/.sto of coordinates -> InverseDynamicsTool
      "external_loads": path | null,    # ExternalLoads .xml (its data file beside it)
      "time_range": [t0, t1] | null,    # for the tool (default: the whole motion)
-     "states": path | null}            # .npz with time (N,), q, qd, qdd (N, n_coords) in
+     "states": path | null,            # .npz with time (N,), q, qd, qdd (N, n_coords) in
                                        # the model's coordinate order -> ID solver, exact
+     "tables": [path, ...]}            # .mot/.sto files to read with TimeSeriesTable
 
 It writes ``output`` (JSON): the OpenSim version, the model as OpenSim sees it (gravity,
 coordinates, bodies' mass / mass centre / inertia, constraints) and, when asked, the
 generalised forces from the tool (``tool``: time, labels, data (N, n)) and from the
 solver at the exact states (``solver``: time, labels = coordinate names, data, and
-``constraint_error``: the largest position-constraint error at those states).
+``constraint_error``: the largest position-constraint error at those states), and for
+each of ``tables`` its column labels, row count, first and last time (``tables``).
 Exit status 0 on success; on failure a one-line message on stderr and status 1
 (3 when ``opensim`` cannot be imported).
 """
@@ -199,6 +201,18 @@ def main(argv: list[str]) -> int:
             "opensim_version": getattr(osim, "__version__", "unknown"),
             "model": _model_info(osim, model, state),
         }
+        tables = {}
+        for path in job.get("tables") or ():
+            table = osim.TimeSeriesTable(str(path))
+            times = table.getIndependentColumn()
+            tables[path] = {
+                "labels": list(table.getColumnLabels()),
+                "n_rows": table.getNumRows(),
+                "time_range": [times[0], times[len(times) - 1]] if len(times) else [],
+                "in_degrees": table.getTableMetaDataAsString("inDegrees")
+                if table.hasTableMetaDataKey("inDegrees") else None,
+            }
+        result["tables"] = tables
         if job.get("motion"):
             result["tool"] = _run_tool(osim, job, workdir)
         if job.get("states"):

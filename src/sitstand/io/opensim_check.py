@@ -29,7 +29,8 @@ import json
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -97,6 +98,8 @@ class OpenSimReport:
         tool: the InverseDynamicsTool's output, if a motion was given.
         solver: the InverseDynamicsSolver's output at exact states, if given.
         constraint_error: largest position-constraint error at those states (m), if any.
+        tables: per file given in ``tables``, what OpenSim's ``TimeSeriesTable`` read:
+            ``labels``, ``n_rows``, ``time_range`` (s), ``in_degrees`` (header text).
     """
 
     version: str
@@ -104,6 +107,7 @@ class OpenSimReport:
     tool: GeneralisedForces | None = None
     solver: GeneralisedForces | None = None
     constraint_error: float | None = None
+    tables: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
@@ -123,6 +127,7 @@ def opensim_check(
     external_loads: str | Path | None = None,
     states: tuple[Any, Any, Any, Any] | None = None,
     time_range: tuple[float, float] | None = None,
+    tables: Sequence[str | Path] = (),
     python: str | None = None,
     timeout_s: float = 300.0,
 ) -> OpenSimReport:
@@ -135,6 +140,9 @@ def opensim_check(
         states: ``(time (N,), q, qd, qdd (N, n))`` for the InverseDynamicsSolver; columns
             in the model's coordinate order (rad, rad/s, rad/s²; m … for sliders).
         time_range: ``(t0, t1)`` s for the tool (default: the whole motion).
+        tables: storage files (``.mot``/``.sto``) to read with OpenSim's
+            ``TimeSeriesTable`` (reported in :attr:`OpenSimReport.tables`, keyed by the
+            path as given).
         python: interpreter to run the worker (default: this one).
         timeout_s: give up after this long.
 
@@ -143,9 +151,11 @@ def opensim_check(
         OpenSimUnavailable: the interpreter cannot import ``opensim``.
         OpenSimError: OpenSim failed (its stderr is kept in the exception).
     """
-    for label, path in (("model", model), ("motion", motion), ("external_loads", external_loads)):
+    named = [("model", model), ("motion", motion), ("external_loads", external_loads)]
+    for label, path in named + [("table", t) for t in tables]:
         if path is not None and not Path(path).is_file():
             raise InputError(f"{path}: no such {label} file")
+    table_paths = {str(Path(t).resolve()): str(t) for t in tables}
     with tempfile.TemporaryDirectory(prefix="sitstand-opensim-") as tmp:
         folder = Path(tmp)
         job: dict[str, Any] = {
@@ -156,6 +166,7 @@ def opensim_check(
             "external_loads": str(Path(external_loads).resolve()) if external_loads else None,
             "time_range": list(time_range) if time_range is not None else None,
             "states": None,
+            "tables": list(table_paths),
         }
         if states is not None:
             time, q, qd, qdd = (np.asarray(x, dtype=float) for x in states)
@@ -183,6 +194,7 @@ def opensim_check(
         tool=_table(result.get("tool")),
         solver=_table(solver),
         constraint_error=solver.get("constraint_error") if solver else None,
+        tables={table_paths[k]: v for k, v in result.get("tables", {}).items()},
     )
 
 
