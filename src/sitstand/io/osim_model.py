@@ -14,7 +14,8 @@ OpenSim GUI and OpenSim's inverse dynamics can be compared with ours:
   (at the ankle).
 
 How a modified-DH row becomes an OpenSim joint (Craig:
-``T = Rot_x(alpha) · Trans_x(a) · Rot_z(theta0 + q) · Trans_z(d0 + q)``):
+``T = Rot_x(alpha) · Trans_x(a) · Rot_z(theta0 [+ q]) · Trans_z(d0 [+ q])``, q adding to
+theta for a revolute joint and to d for a prismatic one):
 
 * ``Rot_x`` and ``Trans_x`` commute, so the parent offset frame sits at ``(a, 0, 0)`` in
   the previous body, oriented ``Rot_x(alpha) · Rot_z(theta0)`` (XYZ body-fixed angles
