@@ -28,8 +28,8 @@ The study's angles (DH, Table 3.1): θ1 is the shank (ankle → knee) from the g
 axis, θ2 the knee, θ3 the hip (HAT relative to the thigh); upright = (π/2, 0, 0):
 
     θ1 = π/2 + φs
+       = π/2 + φp + hip_flexion − knee_angle   ("chain", default: the shank's own angle)
        = π/2 + φft − ankle_angle               ("foot-flat": φft = foot_pitch, default 0)
-       = π/2 + φp + hip_flexion − knee_angle   ("chain": through the pelvis)
     θ2 = knee_angle                            (exactly: (π/2+φf) − (π/2+φs))
     θ3 = α_HAT − (π/2 + φf)                    (HAT direction minus thigh direction)
 
@@ -48,6 +48,15 @@ where α_HAT is the direction of the HAT link from the ground's x axis. Two choi
   with the generic model's offsets (:data:`LAI_ARNOLD_2017`; uniform scaling of the
   model leaves the angle unchanged). Pelvis tilt then matters: the pelvis part of the
   line leans 15.5° behind the pelvis's y axis.
+
+Which θ1. "chain" is the shank's ground angle itself, so the heavy segments' ground
+angles (θ1+θ2 for the thigh, θ1+θ2+θ3 for the HAT) come from the pelvis, which the
+markers track best. "foot-flat" (θ1 from the ankle angle, assuming the foot stays flat)
+routes the ankle angle's errors into every segment's ground angle: on STS1 the foot's
+implied pitch wanders by −8.6° … +5.0°, and inverse dynamics of the first rise then gives
+a 1040 N·m ankle torque spike at the end of the rise and a centre of pressure 1.8 m
+behind the ankle, against 137 N·m and −0.16 … +0.29 m with "chain" (70 kg, 1.75 m,
+6 Hz). Use "foot-flat" when the pelvis pose is not available.
 
 ``foot_pitch`` = φp + hip − knee + ankle is returned as a diagnostic: with the foot flat
 and the chain's signs right it stays near a constant (on STS1: −0.2° ± 3.5°). A wrong
@@ -156,7 +165,7 @@ def map_to_three_links(
     series: TimeSeries,
     *,
     side: Side = "mean",
-    theta1: Theta1 = "foot-flat",
+    theta1: Theta1 = "chain",
     trunk: Trunk = "hip-shoulder",
     foot_pitch_rad: float = 0.0,
     geometry: TrunkGeometry = LAI_ARNOLD_2017,
@@ -207,9 +216,10 @@ def coordinates_from_three_links(
 ) -> dict[str, np.ndarray]:
     """OpenSim sagittal coordinates (rad, both sides equal) that map back to ``q``.
 
-    The inverse of :func:`map_to_three_links` (with ``theta1="foot-flat"``): three angles
-    do not fix five coordinates, so the pelvis tilt is chosen (default 0) and the lumbar
-    extension solved for. Used to write predicted motions as ``.mot`` files.
+    The inverse of :func:`map_to_three_links` for either θ1 rule: the foot is put flat
+    (pitch ``foot_pitch_rad``), so both rules give back ``q``. Three angles do not fix
+    five coordinates, so the pelvis tilt is chosen (default 0) and the lumbar extension
+    solved for. Used to write predicted motions as ``.mot`` files.
 
     Args:
         q: (N, 3) rad.
