@@ -16,6 +16,7 @@ from sitstand.io.opensim_files import read_storage, write_coordinates
 from sitstand.measured.inverse import (
     SplineSettings,
     centre_of_mass_vertical_force,
+    compare_ground_reaction,
     rise_inverse_dynamics,
     smoothing_lambda,
     spline_derivatives,
@@ -130,6 +131,16 @@ def test_measured_grf_is_windowed_with_the_motion_and_bad_windows_are_named():
     dyn = rise_inverse_dynamics(t, q, SUBJECT, window=(0.3, 1.2), measured_grf=fake)
     assert dyn.measured_grf is not None
     np.testing.assert_allclose(dyn.measured_grf[:, 1], 700 + dyn.time)
+    # The model's own force as "measured" agrees exactly; an offset of 70 N shows as such.
+    same = rise_inverse_dynamics(t, q, SUBJECT)
+    ok = compare_ground_reaction(rise_inverse_dynamics(t, q, SUBJECT, measured_grf=same.grf))
+    assert ok["rmse"] == pytest.approx(0.0, abs=1e-9) and ok["correlation"] == pytest.approx(1)
+    off = compare_ground_reaction(rise_inverse_dynamics(
+        t, q, SUBJECT, measured_grf=same.grf + np.array([0.0, 70.0])))
+    assert off["rmse"] == pytest.approx(70.0, rel=1e-9)
+    assert off["rmse_bw"] == pytest.approx(70.0 / (70.0 * 9.81))
+    with pytest.raises(InputError, match="^measured_grf: none given"):
+        compare_ground_reaction(same)
     with pytest.raises(InputError, match="^window:"):
         rise_inverse_dynamics(t, q, SUBJECT, window=(1.0, 9.0))
     with pytest.raises(InputError, match="^measured_grf:"):

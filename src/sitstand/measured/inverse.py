@@ -180,3 +180,22 @@ def centre_of_mass_vertical_force(
     f = Vectorised(ca.Function("com_acc", [q, qd, qdd], [acc]))
     (a,) = f(dyn.q, dyn.qd, dyn.qdd)
     return body.mass_kg * (gravity + a[:, 1]) + body.feet_mass_kg * gravity
+
+
+def compare_ground_reaction(dyn: RiseDynamics, n_points: int = 101) -> dict[str, Any]:
+    """The model's implied vertical ground force against the force plates' (feet).
+
+    Both over the same window, time-normalised 0–100 %; RMSE and peaks in N and in body
+    weights. Raises InputError when the result has no measured force.
+    """
+    from sitstand.measured.compare import compare_curves
+
+    if dyn.measured_grf is None:
+        raise InputError("measured_grf: none given, nothing to compare the model's force with")
+    c = compare_curves("grf_vertical", dyn.time, dyn.grf[:, 1], dyn.time,
+                       dyn.measured_grf[:, 1], unit="N", peak_kind="max", n_points=n_points)
+    out = c.as_dict()
+    out["rmse_bw"] = c.rmse / dyn.body_weight_n
+    out["peak_predicted_bw"] = c.peak_predicted / dyn.body_weight_n
+    out["peak_measured_bw"] = c.peak_measured / dyn.body_weight_n
+    return out
