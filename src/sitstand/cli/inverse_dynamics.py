@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import click
 import numpy as np
@@ -53,17 +54,21 @@ def inverse_dynamics(
     if smoothing is not None and smoothing < 0:
         raise InputError(f"--smoothing: must be >= 0, got {smoothing}")
     parsed = load_model(model_file)
-    if "loops" in parsed.extra:
-        raise InputError(
-            f"{parsed.source}: closed-loop models are not supported by this command yet"
-        )
     chain = parsed.chain
+    closed = None
+    if "loops" in parsed.extra:  # closed chain: actuation checked before anything runs
+        from sitstand.mechanism.loop import closed_chain_from_tables
+
+        closed = closed_chain_from_tables(chain, parsed.extra, parsed.source)
     out = Path(out_file)
     if not out.parent.exists() and str(out.parent):
         raise InputError(f"--out: folder {out.parent} does not exist")
     motion = read_motion(motion_file, chain, degrees=degrees, how=Differentiation(smoothing))
     for note in motion.derivative_notes:
         click.echo(f"derivatives {note}", err=True)
+    if closed is not None:
+        _closed_loop_table(closed, motion, out)
+        return
     tau, forces, _ = InverseDynamics.build(chain, jit=False)(motion.q, motion.qd, motion.qdd)
     header = ["time"] + [f"tau_{j}" for j in chain.joint_names]
     columns = [motion.time] + [tau[:, i] for i in range(chain.n)]
@@ -74,5 +79,21 @@ def inverse_dynamics(
     write_table_atomic(out, header, columns)
     peaks = ", ".join(
         f"{j} {np.max(np.abs(tau[:, i])):.4g}" for i, j in enumerate(chain.joint_names)
+    )
+    click.echo(f"wrote {out} ({len(motion.time)} samples); peak |tau|: {peaks}")
+
+
+def _closed_loop_table(closed: Any, motion: Any, out: Path) -> None:
+    """tau_<active>, lambda_x, lambda_y and every joint's reaction of a closed chain."""
+    from sitstand.dynamics.closed_loop import closed_loop_inverse_dynamics_columns
+
+    labels = [f"t = {t:.4g} s" for t in motion.time]
+    header, columns, residual = closed_loop_inverse_dynamics_columns(
+        closed, motion.q, motion.qd, motion.qdd, labels=labels
+    )
+    click.echo(f"loop closure residual: max {residual:.3g} m over {len(motion.time)} samples")
+    write_table_atomic(out, ["time", *header], [motion.time, *columns])
+    peaks = ", ".join(
+        f"{j} {np.max(np.abs(columns[i])):.4g}" for i, j in enumerate(closed.active)
     )
     click.echo(f"wrote {out} ({len(motion.time)} samples); peak |tau|: {peaks}")

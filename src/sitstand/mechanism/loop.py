@@ -161,13 +161,28 @@ def with_closed_parameters(closed: ClosedChain, p: Any) -> ClosedChain:
     return replace(closed, chain=chain, loops=tuple(loops))
 
 
-def symbolic_closed_copy(closed: ClosedChain) -> tuple[ClosedChain, Any]:
+def symbolic_closed_copy(closed: ClosedChain, keep_zeros: bool = False
+                         ) -> tuple[ClosedChain, Any]:
     """The closed chain with every number a CasADi SX symbol; ``(closed_sym, p)``.
 
-    Pass :func:`closed_parameter_vector` for ``p`` at call time.
+    Pass :func:`closed_parameter_vector` for ``p`` at call time. ``keep_zeros``: entries
+    that are exactly zero in ``closed`` stay structural zeros (planar chains have many:
+    out-of-plane CoM offsets, products of inertia, gravity's x and z), which roughly
+    halves the compiled work; a chain evaluated with such a function must have zeros at
+    least there (:func:`zero_pattern_compatible`).
     """
-    p = ca.SX.sym("p", closed_parameter_vector(closed).size)
+    values = closed_parameter_vector(closed)
+    p = ca.SX.sym("p", values.size)
+    if keep_zeros:
+        used = ca.vertcat(*[0 if values[i] == 0.0 else p[i] for i in range(values.size)])
+        return with_closed_parameters(closed, used), p
     return with_closed_parameters(closed, p), p
+
+
+def zero_pattern_compatible(reference: ClosedChain, other: ClosedChain) -> bool:
+    """Whether ``other`` is zero wherever ``reference`` is (same parameter layout)."""
+    a, b = closed_parameter_vector(reference), closed_parameter_vector(other)
+    return a.shape == b.shape and bool(np.all(b[a == 0.0] == 0.0))
 
 
 def _vec(p: Any, k: int) -> Any:

@@ -314,7 +314,7 @@ class LoopSolver:
         """q (N, n) along a path of independent values ``Theta`` (N, k), by continuation."""
         Theta = np.asarray(Theta, dtype=float).reshape(len(Theta), -1)
         if self.uses_closed_form:
-            return np.vstack([self._solve_closed_form(t) for t in Theta])
+            return self._closed_form_batch(Theta)
         out = np.empty((len(Theta), self.closed.n))
         q = self.solve(Theta[0], guess)
         out[0] = q
@@ -378,18 +378,33 @@ class LoopSolver:
         return q, norm < self.tol, norm
 
     def _solve_closed_form(self, theta: np.ndarray) -> np.ndarray:
-        q, reach, low, high = (np.asarray(x, dtype=float).reshape(-1) for x in
-                               self._form(theta, self.p))
-        r, lo, hi = float(reach[0]), float(low[0]), float(high[0])
-        if not (lo - 1e-12 <= r <= hi + 1e-12) or not np.all(np.isfinite(q)):
-            pose = format_pose(self.closed, np.concatenate([theta, np.zeros(self.closed.n)]),
-                               self.independent)
+        return self._closed_form_batch(theta.reshape(1, -1))[0]
+
+    def _closed_form_batch(self, Theta: np.ndarray) -> np.ndarray:
+        Q, reach, low, high = _map_eval(self._form, (1,), Theta, self.p)
+        ok = (low[:, 0] - 1e-12 <= reach[:, 0]) & (reach[:, 0] <= high[:, 0] + 1e-12)
+        ok &= np.all(np.isfinite(Q), axis=1)
+        if not np.all(ok):
+            i = int(np.flatnonzero(~ok)[0])
+            q = np.zeros(self.closed.n)
+            q[self._ind] = Theta[i]
             raise InputError(
-                f"{self.closed.name}: the loop cannot close at {pose}: {self._reach_label} is "
-                f"{r:.4g} m, reachable range [{lo:.4g}, {hi:.4g}] m"
+                f"{self.closed.name}: the loop cannot close at "
+                f"{format_pose(self.closed, q, self.independent)}: {self._reach_label} is "
+                f"{reach[i, 0]:.4g} m, reachable range [{low[i, 0]:.4g}, {high[i, 0]:.4g}] m"
             )
-        self._check_limits(q)
-        return q
+        for q in self._limit_violations(Q):
+            self._check_limits(q)
+        return Q
+
+    def _limit_violations(self, Q: np.ndarray) -> list[np.ndarray]:
+        """The first sample outside the joint limits, if any (as a one-item list)."""
+        for name, (lo, hi) in self.closed.limits.items():
+            col = Q[:, self.closed.chain.index(name)]
+            bad = np.flatnonzero(~((col >= lo) & (col <= hi)))
+            if bad.size:
+                return [Q[bad[0]]]
+        return []
 
     def _check_limits(self, q: np.ndarray) -> None:
         for name, (lo, hi) in self.closed.limits.items():
@@ -431,11 +446,24 @@ class LoopSolver:
         Q = self.solve_path(Theta, guess)
         Theta_d = np.asarray(Theta_d, dtype=float).reshape(Q.shape[0], -1)
         Theta_dd = np.asarray(Theta_dd, dtype=float).reshape(Q.shape[0], -1)
-        QD = np.empty_like(Q)
-        QDD = np.empty_like(Q)
-        for i in range(Q.shape[0]):
-            QD[i], QDD[i] = self.rates(Q[i], Theta_d[i], Theta_dd[i])
+        QD, QDD, _, _ = _map_eval(self._rates, (3,), Q, Theta_d, Theta_dd, self.p)
         return Q, QD, QDD
+
+
+def _map_eval(f: ca.Function, shared: Sequence[int], *inputs: Any) -> list[np.ndarray]:
+    """Evaluate ``f`` over N samples: per-sample inputs (N, k), outputs (N, k).
+
+    (``sitstand.dynamics.compiled.Vectorised`` is the fast path for large N; the
+    mechanism layer must not import the dynamics layer, and here N is moderate.)
+    """
+    N = next(np.asarray(x).shape[0] for i, x in enumerate(inputs) if i not in shared)
+    args = [ca.DM(np.asarray(x, dtype=float)) if i in shared
+            else ca.DM(np.asarray(x, dtype=float).reshape(N, -1).T)
+            for i, x in enumerate(inputs)]
+    result: Any = f.map(N)(*args)
+    outs = list(result) if isinstance(result, (list, tuple)) else [result]
+    return [np.asarray(o).reshape(-1, N).T if o.size2() == N else
+            np.asarray(o).reshape(o.size1(), -1, order="F") for o in outs]
 
 
 def solve_loop(closed: ClosedChain, theta: Sequence[float], **kwargs: Any) -> np.ndarray:

@@ -99,6 +99,16 @@ def jacobian_measures(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     det is nan unless m = k.
     """
     J = np.asarray(J, dtype=float)
+    if J.shape[-2:] == (2, 2):
+        # Closed form (a batched SVD costs ~1 µs per matrix, more than the dynamics):
+        # σ_max² + σ_min² = ‖J‖_F², σ_max σ_min = |det J|.
+        det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
+        fro2 = np.sum(J * J, axis=(-2, -1))
+        smax = np.sqrt(0.5 * (fro2 + np.sqrt(np.maximum(fro2**2 - 4 * det**2, 0.0))))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            smin = np.where(smax > 0, np.abs(det) / smax, 0.0)
+            ratio = np.where(smax > 0, smin / smax, 0.0)
+        return det, smin, ratio
     s = np.linalg.svd(J, compute_uv=False)
     smin = s[..., -1] if s.shape[-1] else np.ones(J.shape[0])
     smax = s[..., 0] if s.shape[-1] else np.ones(J.shape[0])
