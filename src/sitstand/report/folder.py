@@ -1,0 +1,201 @@
+"""The results folder of a run (``predict``, ``design``) or of several (``compare``), atomically.
+
+Layout, one run (``runs`` a :class:`RunResult` or a dict holding one)::
+
+    out_dir/
+      report.html          the page to open (self-contained)
+      trajectory.csv       every series, units in the column names
+      summary.json         the run's summary (issue 5's keys)
+      comparison.json      when ``comparison`` is given
+      model.osim  motion.mot  grf.mot  external_loads.xml     (see .opensim_export)
+      joint_angles.png  joint_torques.png  ground_reactions.png  com_cop.png
+      device.png  singularity.png                             (those with data)
+      animation.gif  snapshots.png
+      solver.log           when ``solver_log`` is given
+
+Several runs (``compare``): each run's files in a subfolder named after the run
+(``out_dir/unaided/trajectory.csv``, ``out_dir/aided-spring/model.osim`` …); at the top
+``report.html``, ``comparison.json``, ``solver.log``, the figures with every run on the
+same axes (joint torques with and without the device on one axis per joint), and
+``summary.json`` = ``{"runs": {name: that run's summary, …}}`` (each subfolder also has
+its own ``summary.json`` with the agreed keys).
+
+Atomic: everything is written into a temporary sibling folder
+(``.<name>.partial-XXXX`` next to ``out_dir``), which is renamed to ``out_dir`` only at
+the end; a process killed midway leaves no folder under the final name (only that
+hidden partial one).  With ``overwrite`` an existing folder is swapped out by renames and
+then deleted.  :func:`check_output_folder` refuses, before any work, an existing folder
+(unless ``overwrite``) and a parent that cannot be written; call it before solving.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from sitstand.errors import InputError
+from sitstand.report.animation import write_animation, write_snapshots
+from sitstand.report.figures import write_figures
+from sitstand.report.html import RunPage, report_html
+from sitstand.report.opensim_export import write_opensim_files
+from sitstand.report.run import RunResult, validate_run
+from sitstand.report.tables import write_json, write_trajectory_csv
+
+Progress = Callable[[str], None]
+"""Called with a short description of the step about to start (e.g. for a spinner)."""
+
+REPORT = "report.html"
+ANIMATION = "animation.gif"
+SNAPSHOTS = "snapshots.png"
+
+
+def check_output_folder(out_dir: str | Path, overwrite: bool = False) -> Path:
+    """Refuse an output folder that cannot be used; returns it as a Path.
+
+    Raises:
+        InputError: ``out_dir`` exists and ``overwrite`` is false, or it exists and is not
+            a folder, or the nearest existing parent is not a folder or cannot be written
+            (probed by creating and removing a temporary folder in it).
+    """
+    out = Path(out_dir)
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise InputError(f"{out}: exists and is not a folder")
+        if not overwrite:
+            raise InputError(f"{out}: folder exists (use --overwrite to replace it)")
+    parent = out.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise InputError(f"{out}: {parent} is not a folder")
+    try:
+        probe = tempfile.mkdtemp(prefix=".sitstand-probe-", dir=parent)
+        os.rmdir(probe)
+    except OSError as exc:
+        raise InputError(f"{out}: cannot write in {parent} ({exc.strerror})") from None
+    return out
+
+
+def _as_runs(runs: Mapping[str, RunResult] | RunResult) -> list[RunResult]:
+    if isinstance(runs, RunResult):
+        items = [runs]
+    elif isinstance(runs, Mapping):
+        items = []
+        for key, run in runs.items():
+            if not isinstance(run, RunResult):
+                raise InputError(f"runs.{key}: expected a RunResult, got {type(run).__name__}")
+            if run.name != key:
+                raise InputError(f"runs.{key}: the run is named {run.name!r}")
+            items.append(run)
+    else:
+        raise InputError(f"runs: expected a RunResult or a dict of them, got {type(runs).__name__}")
+    if not items:
+        raise InputError("runs: no run given")
+    for run in items:
+        validate_run(run)
+    return items
+
+
+def _write_run(folder: Path, run: RunResult, frames: int, snapshots: int,
+               step: Progress) -> RunPage:
+    folder.mkdir(exist_ok=True)
+    step(f"{run.name}: trajectory.csv, summary.json")
+    write_trajectory_csv(folder / "trajectory.csv", run.trajectory)
+    write_json(folder / "summary.json", run.summary)
+    step(f"{run.name}: OpenSim files")
+    write_opensim_files(folder, run)
+    step(f"{run.name}: figures")
+    figures = write_figures(folder, [run])
+    step(f"{run.name}: animation")
+    write_animation(folder / ANIMATION, run, n_frames=frames)
+    write_snapshots(folder / SNAPSHOTS, run, n_snapshots=snapshots)
+    return RunPage(run, tuple(figures), folder / ANIMATION, folder / SNAPSHOTS)
+
+
+def write_results(
+    out_dir: str | Path,
+    runs: Mapping[str, RunResult] | RunResult,
+    overwrite: bool = False,
+    comparison: Mapping[str, Any] | None = None,
+    solver_log: str = "",
+    *,
+    frames: int = 40,
+    snapshots: int = 6,
+    progress: Progress | None = None,
+) -> Path:
+    """Write the results folder (layout in the module docstring); returns ``out_dir``.
+
+    Args:
+        out_dir: the folder to create (its parents are created as needed).
+        runs: one run, or name -> run (the names must equal the runs' names).
+        overwrite: replace an existing ``out_dir``.
+        comparison: written as ``comparison.json`` and shown in the report.
+        solver_log: the solver's output, shown in the report and kept as ``solver.log``.
+        frames: the animation's frame count (≥ 2), first to last sample.
+        snapshots: poses in ``snapshots.png`` (≥ 2).
+        progress: called with each step's description before it starts.
+
+    Raises:
+        InputError: a bad output folder (see :func:`check_output_folder`), a run the
+            report cannot use, or bad counts; all before anything is written.
+    """
+    final = check_output_folder(out_dir, overwrite)
+    items = _as_runs(runs)
+    for label, count in (("frames", frames), ("snapshots", snapshots)):
+        if not isinstance(count, int) or count < 2:
+            raise InputError(f"{label}: must be a whole number >= 2, got {count!r}")
+    step: Progress = progress or (lambda _: None)
+    final.absolute().parent.mkdir(parents=True, exist_ok=True)
+    partial = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.absolute().parent))
+    try:
+        several = len(items) > 1
+        pages = []
+        for run in items:
+            page = _write_run(partial / run.name if several else partial, run, frames,
+                              snapshots, step)
+            pages.append(RunPage(page.run, page.figures, page.animation, page.snapshots,
+                                 run.name if several else ""))
+        top_figures: list[Path] = []
+        if several:
+            step("comparison figures")
+            top_figures = write_figures(partial, items)
+            write_json(partial / "summary.json", {"runs": {r.name: r.summary for r in items}})
+        if comparison is not None:
+            write_json(partial / "comparison.json", comparison)
+        if solver_log:
+            (partial / "solver.log").write_text(solver_log, encoding="utf-8")
+        step("report.html")
+        text = report_html(pages, comparison, top_figures, solver_log)
+        (partial / REPORT).write_text(text, encoding="utf-8")
+        step("finishing")
+        os.chmod(partial, 0o777 & ~_umask())
+        _swap_in(partial, final.absolute())
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    return final
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _swap_in(partial: Path, final: Path) -> None:
+    """Rename ``partial`` to ``final``; an existing ``final`` is renamed away, then deleted."""
+    if not final.exists():
+        os.rename(partial, final)
+        return
+    trash = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
+    os.rename(final, trash / final.name)
+    os.rename(partial, final)
+    shutil.rmtree(trash, ignore_errors=True)
+
+
+__all__ = ["ANIMATION", "REPORT", "SNAPSHOTS", "Progress", "check_output_folder",
+           "write_results"]

@@ -1,0 +1,229 @@
+"""A run's OpenSim files: ``model.osim``, ``motion.mot``, ``grf.mot`` and ``external_loads.xml``.
+
+* ``model.osim`` — :func:`sitstand.io.osim_model.write_osim` of the run's human chain (and
+  its device, with the tip pinned to the ground point), opening in the first pose.
+* ``motion.mot`` — the coordinates ``ankle``, ``knee``, ``hip`` (and ``shoulder``,
+  ``device``) as OpenSim wants them: degrees with ``inDegrees=yes``, the device's slide in
+  metres.  OpenSim's InverseDynamicsTool differentiates splines fitted to these samples,
+  so the file is made for that (see :mod:`sitstand.io.opensim_check`, which measured it):
+
+  - **dense**: where the run's samples are more than ``MAX_STEP_S`` apart, samples are
+    added in between by the quintic Hermite interpolant of (q, q̇, q̈) (exact at the
+    run's samples, and C² in between); the run's own samples are all kept;
+  - **padded**: ``PAD_S`` of extra samples before the first and after the last, so that
+    the splines' end conditions fall outside the run.  The pad *holds the pose*: it is
+    the quintic that leaves the end state (q, q̇, q̈) and comes to rest (q̇ = q̈ = 0)
+    at ``q_end + q̇ P/2 + q̈ P²/12`` after P = ``PAD_S``.  For a run that starts and ends
+    at rest this is exactly the held pose; for one that does not (a trunk moving at
+    seat-off), holding the pose outright would put a kink in the data at the run's end
+    and spoil OpenSim's derivatives there, which the blend avoids.
+
+  The pad is not part of the prediction: analyse ``[time_s[0], time_s[-1]]`` (the
+  ``time_range`` of OpenSim's tool), as :func:`motion_window` says.
+* ``grf.mot`` — the ground reactions in OpenSim's ExternalLoads layout
+  (:func:`sitstand.io.opensim_files.write_external_loads`): prefix ``feet_`` — the
+  feet's reaction (``feet_grf_x_N``, ``feet_grf_y_N``) acting at the centre of pressure on
+  the floor ``(cop_x_m, 0, 0)`` (the ankle where the centre of pressure is undefined),
+  applied to body ``shank`` (the model has no feet: they are pinned at the ankle); prefix
+  ``device_`` — the device tip's reaction (``tip_grf_x_N``, ``tip_grf_y_N``) at its
+  ground point, applied to body ``rod``.  No free moments.  Sampled at the run's times,
+  with the end values held over the same pads as the motion.
+* ``external_loads.xml`` — the ExternalLoads file naming ``grf.mot`` and those bodies.
+
+What OpenSim's inverse dynamics then gives, with ``external_loads.xml``: knee, hip (and
+the device's force) as sitstand's; the ankle's moment less the moment of the feet's
+reaction about the ankle (for feet pinned at the floor with weight W_f at x_f that is
+``-x_f W_f``, i.e. 0 for massless feet); without the loads, the open chain's torques.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import BPoly
+
+from sitstand.errors import InputError
+from sitstand.io.opensim_files import (
+    GroundReaction,
+    write_coordinates,
+    write_external_loads,
+    write_external_loads_xml,
+)
+from sitstand.io.osim_model import device_closure, write_osim
+from sitstand.report.run import (
+    HUMAN_JOINTS,
+    PRISMATIC,
+    RunResult,
+    joints_of,
+    q_key,
+    rate_keys,
+    series,
+)
+
+MAX_STEP_S = 0.01
+"""Largest step between samples of ``motion.mot`` (100 Hz: OpenSim's spline derivatives
+are then good to ~1e-6 N·m on a smooth rise, as measured by :mod:`.opensim_check`)."""
+PAD_S = 0.25
+"""Extra time before and after the run in ``motion.mot`` and ``grf.mot``, s."""
+
+MODEL = "model.osim"
+MOTION = "motion.mot"
+GRF = "grf.mot"
+LOADS = "external_loads.xml"
+
+
+def coordinates(run: RunResult) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
+    """The model's coordinates over the run: ``(names, q, qd, qdd)``, arrays (N, n).
+
+    With a ``device_spec`` the chain has the device's ``shoulder`` and ``device``
+    coordinates; they come from the trajectory, or, where it lacks them, from the loop
+    closure at each sample (:func:`~sitstand.io.osim_model.device_closure`; rates then
+    unknown, so NaN).  Missing rates are NaN (the motion is then not refined).
+    """
+    traj = run.trajectory
+    names = list(HUMAN_JOINTS)
+    if run.device_spec is not None:
+        names += ["shoulder", "device"]
+    present = set(joints_of(traj))
+    n_samples = np.asarray(traj["time_s"]).size
+    closure = None
+    if run.device_spec is not None and not {"shoulder", "device"} <= present:
+        q_h = np.column_stack([np.asarray(traj[q_key(j)], dtype=float) for j in HUMAN_JOINTS])
+        closure = np.array([device_closure(run.chain, run.device_spec, row) for row in q_h])
+        closure[:, 0] = np.unwrap(closure[:, 0])
+    nan = np.full(n_samples, np.nan)
+    q, qd, qdd = [], [], []
+    for joint in names:
+        value = series(traj, q_key(joint))
+        if value is None:
+            assert closure is not None
+            value = closure[:, names.index(joint) - 3]
+        q.append(value)
+        d1, d2 = series(traj, *rate_keys(joint, 1)), series(traj, *rate_keys(joint, 2))
+        qd.append(nan if d1 is None or joint not in present else d1)
+        qdd.append(nan if d2 is None or joint not in present else d2)
+    return tuple(names), *(np.column_stack(x) for x in (q, qd, qdd))  # type: ignore[return-value]
+
+
+def _pad(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Values of the come-to-rest quintic at ``offsets`` (s, ≥ 0, away from the end).
+
+    ``q, qd, qdd`` (n,) are the end state, with rates taken in the direction away from
+    the run (so the backward pad negates q̇).  NaN rates count as zero (the pose held).
+    """
+    v, a = np.nan_to_num(qd), np.nan_to_num(qdd)
+    rest = q + v * PAD_S / 2 + a * PAD_S**2 / 12
+    out = np.empty((offsets.size, q.size))
+    for i in range(q.size):
+        poly = BPoly.from_derivatives([0.0, PAD_S], [[q[i], v[i], a[i]], [rest[i], 0.0, 0.0]])
+        out[:, i] = poly(np.minimum(offsets, PAD_S))
+    return out
+
+
+def motion_samples(run: RunResult) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """What ``motion.mot`` holds: ``(names, time (M,), q (M, n))``, SI units.
+
+    The run's samples, refined to steps ≤ ``MAX_STEP_S`` and padded by ``PAD_S`` at both
+    ends (see the module docstring).
+    """
+    names, q, qd, qdd = coordinates(run)
+    time = np.asarray(run.trajectory["time_s"], dtype=float)
+    steps = np.diff(time)
+    have_rates = bool(np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd)))
+    if steps.max() > MAX_STEP_S * (1 + 1e-9) and have_rates:
+        parts = [np.ceil(s / MAX_STEP_S - 1e-9).astype(int) for s in steps]
+        fine = np.concatenate(
+            [time[k] + np.arange(m) * steps[k] / m for k, m in enumerate(parts)] + [time[-1:]]
+        )
+        q_fine = np.empty((fine.size, q.shape[1]))
+        for i in range(q.shape[1]):
+            hermite = BPoly.from_derivatives(time, np.column_stack([q[:, i], qd[:, i], qdd[:, i]]))
+            q_fine[:, i] = hermite(fine)
+        # the run's own samples exactly as given (the interpolant reproduces them anyway)
+        index = np.searchsorted(fine, time)
+        q_fine[index] = q
+        time, q_run = fine, q_fine
+    else:
+        q_run = q
+    first, last = float(steps[0]), float(steps[-1])
+    first, last = min(first, MAX_STEP_S), min(last, MAX_STEP_S)
+    before = np.arange(math.ceil(PAD_S / first - 1e-9), 0, -1) * first
+    after = np.arange(1, math.ceil(PAD_S / last - 1e-9) + 1) * last
+    head = _pad(q[0], -qd[0], qdd[0], before)
+    tail = _pad(q[-1], qd[-1], qdd[-1], after)
+    t0, t1 = float(run.trajectory["time_s"][0]), float(run.trajectory["time_s"][-1])
+    all_time = np.concatenate([t0 - before, time, t1 + after])
+    return names, all_time, np.vstack([head, q_run, tail])
+
+
+def motion_window(run: RunResult) -> tuple[float, float]:
+    """The run's own time range in ``motion.mot`` (the rest is padding), s."""
+    time = np.asarray(run.trajectory["time_s"], dtype=float)
+    return float(time[0]), float(time[-1])
+
+
+def _held(values: np.ndarray, n_before: int, n_after: int) -> np.ndarray:
+    return np.concatenate([np.repeat(values[:1], n_before, axis=0), values,
+                           np.repeat(values[-1:], n_after, axis=0)])
+
+
+def write_opensim_files(folder: Path, run: RunResult) -> list[Path]:
+    """Write ``model.osim``, ``motion.mot``, ``grf.mot`` and ``external_loads.xml``."""
+    names, time, q = motion_samples(run)
+    model = write_osim(folder / MODEL, run.chain, name=run.name, device=run.device_spec,
+                       default_q=q[np.searchsorted(time, motion_window(run)[0]), :3])
+    motion = folder / MOTION
+    write_coordinates(motion, time, {n: q[:, i] for i, n in enumerate(names)},
+                      translational=[n for n in names if n in PRISMATIC])
+    written = [model, motion]
+
+    traj = run.trajectory
+    t = np.asarray(traj["time_s"], dtype=float)
+    n = t.size
+    loads: dict[str, GroundReaction] = {}
+    bodies: dict[str, str] = {}
+    fx, fy = series(traj, "feet_grf_x_N"), series(traj, "feet_grf_y_N")
+    if fx is not None and fy is not None:
+        cop = series(traj, "cop_x_m")
+        cop = np.zeros(n) if cop is None else np.where(np.isfinite(cop), cop, 0.0)
+        force = np.column_stack([fx, fy, np.zeros(n)])
+        point = np.column_stack([cop, np.zeros((n, 2))])
+        loads["feet"] = GroundReaction(force, point, np.zeros((n, 3)))
+        bodies["feet"] = "shank"
+    tx, ty = series(traj, "tip_grf_x_N"), series(traj, "tip_grf_y_N")
+    if run.device_spec is not None and tx is not None and ty is not None:
+        ground = np.asarray(run.device_spec.ground_point, dtype=float)
+        force = np.column_stack([tx, ty, np.zeros(n)])
+        loads["device"] = GroundReaction(force, np.tile(ground, (n, 1)), np.zeros((n, 3)))
+        bodies["device"] = "rod"
+    if loads:
+        for key, load in loads.items():
+            if not (np.all(np.isfinite(load.force))):
+                raise InputError(f"{run.name}.trajectory: {key} ground reaction is not finite")
+        # the same pads as the motion, the end values held
+        step0, step1 = min(t[1] - t[0], MAX_STEP_S), min(t[-1] - t[-2], MAX_STEP_S)
+        n0, n1 = math.ceil(PAD_S / step0 - 1e-9), math.ceil(PAD_S / step1 - 1e-9)
+        padded_time = np.concatenate([t[0] - np.arange(n0, 0, -1) * step0, t,
+                                      t[-1] + np.arange(1, n1 + 1) * step1])
+        padded = {k: GroundReaction(_held(v.force, n0, n1), _held(v.point, n0, n1),
+                                    _held(v.torque, n0, n1)) for k, v in loads.items()}
+        write_external_loads(folder / GRF, padded_time, padded)
+        write_external_loads_xml(folder / LOADS, GRF, bodies)
+        written += [folder / GRF, folder / LOADS]
+    return written
+
+
+__all__ = [
+    "GRF",
+    "LOADS",
+    "MAX_STEP_S",
+    "MODEL",
+    "MOTION",
+    "PAD_S",
+    "coordinates",
+    "motion_samples",
+    "motion_window",
+    "write_opensim_files",
+]
