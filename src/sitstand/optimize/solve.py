@@ -1,0 +1,376 @@
+"""Solve a built problem once, and report: the :class:`SolveResult`.
+
+A failed solve is a result with its status, never an exception; only input that is
+wrong in a way visible before solving raises :class:`~sitstand.errors.InputError`.
+
+Statuses: ``"solved"``, ``"acceptable"`` (IPOPT's acceptable level), ``"infeasible"``
+(the message names the constraint that could not be met), ``"max_iterations"``,
+``"time_limit"``, ``"violated_between_samples"`` (solved at the samples, but the dense
+re-check still finds a violation above the tolerance), ``"failed"`` (anything else,
+including an evaluation error; the message says what).
+
+The dense re-check: every signal constraint and the joint ranges are evaluated on
+``dense_factor·(N − 1) + 1`` uniform times. A constraint that is active can dip between
+samples; then the solve is repeated (warm, from its own solution) with that constraint's
+bound tightened by the dip seen (a back-off, through ``lbg``/``ubg``: no rebuild), at most
+``max_refinements`` times.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sitstand.errors import InputError
+from sitstand.trajectory.bspline import BSplineTrajectory, ClampedCubicBSpline
+
+SUCCESS = ("solved", "acceptable")
+
+_IPOPT_STATUS = {
+    "Solve_Succeeded": "solved",
+    "Solved_To_Acceptable_Level": "acceptable",
+    "Infeasible_Problem_Detected": "infeasible",
+    "Restoration_Failed": "infeasible",
+    "Maximum_Iterations_Exceeded": "max_iterations",
+    "Maximum_CpuTime_Exceeded": "time_limit",
+    "Maximum_WallTime_Exceeded": "time_limit",
+}
+
+
+@dataclass
+class SolveResult:
+    """The outcome of one solve (plain NumPy data: picklable, no CasADi objects).
+
+    Attributes:
+        status: see the module docstring; ``success`` is True for solved/acceptable.
+        message: one line; names the worst constraint when one is violated.
+        return_status: IPOPT's own status string.
+        iterations: IPOPT iterations (summed over refinements).
+        objective: the objective's value.
+        objective_terms: each integral criterion's value (unweighted), by name.
+        constraint_violation: largest violation, at the samples and on the dense re-check.
+        violation_samples, violation_dense: the two parts of it.
+        worst_constraint, worst_time_s: where the largest violation is (None if none).
+        primal_infeasibility, dual_infeasibility: IPOPT's final residuals (first-order
+            conditions, scaled as IPOPT reports them).
+        build_time_s, solve_time_s: time to build (once), time inside IPOPT for this solve.
+        total_time_s: this call's wall time, checks and re-check included.
+        refinements: how many back-off re-solves were needed.
+        x, lam_x, lam_g: NLP primal and dual solution.
+        duration: T, s.  control_points: (m + 3, n).  design: name -> value.
+        time: (N,) sample times, s.  q, qd, qdd: (N, n).  signals: name -> (N, k).
+    """
+
+    status: str
+    message: str
+    return_status: str
+    iterations: int
+    objective: float
+    objective_terms: dict[str, float]
+    constraint_violation: float
+    violation_samples: float
+    violation_dense: float
+    worst_constraint: str | None
+    worst_time_s: float | None
+    primal_infeasibility: float
+    dual_infeasibility: float
+    build_time_s: float
+    solve_time_s: float
+    total_time_s: float
+    refinements: int
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    duration: float
+    control_points: np.ndarray
+    design: dict[str, float]
+    time: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    signals: dict[str, np.ndarray]
+    segments: int
+    seed: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status in SUCCESS
+
+    @property
+    def trajectory(self) -> BSplineTrajectory:
+        """The optimal trajectory, evaluable at any time in [0, T]."""
+        return BSplineTrajectory(ClampedCubicBSpline(self.segments), self.control_points,
+                                 self.duration)
+
+    def report(self) -> dict[str, Any]:
+        """The scalar figures, JSON-ready."""
+        return {
+            "status": self.status,
+            "message": self.message,
+            "iterations": self.iterations,
+            "objective": self.objective,
+            "constraint_violation_max": self.constraint_violation,
+            "primal_infeasibility": self.primal_infeasibility,
+            "dual_infeasibility": self.dual_infeasibility,
+            "build_time_s": self.build_time_s,
+            "solve_time_s": self.solve_time_s,
+            "duration_s": self.duration,
+        }
+
+
+def initial_x(compiled: Any, initial: Any, args: dict[str, Any]) -> np.ndarray:
+    """The starting point x0 from None (straight line), a result, an x vector or a dict.
+
+    A dict may hold ``control_points`` (full (m+3, n) or free (n_free, n)), ``duration``
+    and ``design`` (name -> value).
+    """
+    pr = compiled.problem
+    lo, hi = pr.joint_limits()
+    sp = compiled.spline
+    T0 = float(args["T0"])
+    z0 = np.array([d.start for d in pr.design])
+    if initial is None:
+        free = sp.initial_guess(args["bc"], T0, lo, hi)
+        x = compiled.encode(free, T0, z0)
+    elif isinstance(initial, SolveResult):
+        x = np.asarray(initial.x, dtype=float).copy()
+    elif isinstance(initial, dict):
+        C = np.asarray(initial.get("control_points"), dtype=float)
+        if C.shape == (sp.num_control_points(), compiled.n):
+            C = sp.free_from_control_points(C)
+        if C.shape != (compiled.n_free, compiled.n):
+            raise InputError("initial.control_points: wrong shape")
+        T = float(initial.get("duration", T0))
+        design = initial.get("design", {})
+        z = np.array([design.get(d.name, d.start) for d in pr.design])
+        x = compiled.encode(C, T, z)
+    else:
+        x = np.asarray(initial, dtype=float).reshape(-1).copy()
+    if x.shape != (compiled.nx,):
+        raise InputError(f"initial: expected {compiled.nx} design values, got {x.size}")
+    x = np.clip(x, args["lbx"], args["ubx"])
+    if compiled.n_u:  # epigraph variables start at the peaks of the starting motion
+        sl = compiled.x_slices()
+        x[sl["u"]] = 0.0
+        E = compiled.evaluate(x, args["p"])["E"]
+        row = 0
+        for k, size in enumerate(compiled.peak_rows):
+            x[sl["u"].start + k] = max(float(E[row : row + size].max()), 0.0) * 1.01 + 1e-6
+            row += size
+    return x
+
+
+def _violations(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        v = np.maximum(np.maximum(lo - values, values - hi), 0.0)
+    return np.where(np.isnan(values), np.inf, v)
+
+
+def solve(
+    compiled: Any,
+    parameters: Any = None,
+    initial: Any = None,
+    boundary: Any = None,
+    duration: Any = None,
+    warm_start: bool = False,
+    refine: bool = True,
+    max_refinements: int = 3,
+    seed: int | None = None,
+) -> SolveResult:
+    """Solve the built problem once.
+
+    Args:
+        compiled: a :class:`~sitstand.optimize.nlp.CompiledProblem`.
+        parameters: the signals' ``p`` values (default: the problem's).
+        initial: None (straight line between the end positions), a :class:`SolveResult`,
+            an x vector, or a dict (see :func:`initial_x`).
+        boundary: new boundary values of the same structure.
+        duration: new fixed duration (s) or new bounds (a ``Duration``).
+        warm_start: start IPOPT's multipliers from ``initial`` (a ``SolveResult``).
+        refine: back off constraints that dip between samples and re-solve.
+        max_refinements: at most this many re-solves.
+        seed: recorded in the result (multistart).
+
+    Raises:
+        InputError only for input that is wrong before solving.
+    """
+    t_start = time.perf_counter()
+    args = compiled.arguments(parameters, boundary, duration)
+    x0 = initial_x(compiled, initial, args)
+    lbg, ubg = args["lbg"], args["ubg"]
+    rows = compiled.rows
+    per_sample = rows.kind == 1
+    r = compiled.n_per_sample
+    margin_lo = np.zeros(r)
+    margin_hi = np.zeros(r)
+    lam = None
+    if warm_start and isinstance(initial, SolveResult):
+        lam = (initial.lam_x, initial.lam_g)
+    solve_time = 0.0
+    iterations = 0
+    refinements = 0
+    x = x0
+    while True:
+        lbg_k, ubg_k = lbg.copy(), ubg.copy()
+        if r:
+            lbg_k[per_sample] += np.tile(margin_lo, len(compiled.s))
+            ubg_k[per_sample] -= np.tile(margin_hi, len(compiled.s))
+        call: dict[str, Any] = {"x0": x, "p": args["p"], "lbx": args["lbx"], "ubx": args["ubx"],
+                                "lbg": lbg_k, "ubg": ubg_k}
+        solver = compiled.solver
+        if lam is not None:
+            call["lam_x0"], call["lam_g0"] = lam
+            solver = compiled.warm_solver()
+        t0 = time.perf_counter()
+        try:
+            sol = solver(**call)
+            stats = solver.stats()
+        except Exception as error:  # an evaluation error, a solver crash: a failed result
+            solve_time += time.perf_counter() - t0
+            return _failed(compiled, x, args, f"failed: {error}".splitlines()[0], solve_time,
+                           t_start, iterations, seed)
+        solve_time += time.perf_counter() - t0
+        iterations += int(stats.get("iter_count", 0))
+        x = np.asarray(sol["x"], dtype=float).reshape(-1)
+        lam = (np.asarray(sol["lam_x"]).reshape(-1), np.asarray(sol["lam_g"]).reshape(-1))
+        g = np.asarray(sol["g"], dtype=float).reshape(-1)
+        return_status = str(stats.get("return_status", "unknown"))
+        status = _IPOPT_STATUS.get(return_status, "failed")
+        if not np.all(np.isfinite(x)):
+            status = "failed"
+        dense = _dense_check(compiled, x, args)
+        if (
+            refine and status in SUCCESS and r and refinements < max_refinements
+            and dense["violation"] > compiled.problem.tolerance
+        ):
+            grow = dense["by_row_lo"] > compiled.problem.tolerance
+            margin_lo[grow] += 1.5 * dense["by_row_lo"][grow]
+            grow = dense["by_row_hi"] > compiled.problem.tolerance
+            margin_hi[grow] += 1.5 * dense["by_row_hi"][grow]
+            refinements += 1
+            continue
+        break
+    objective = float(np.asarray(sol["f"]).reshape(-1)[0])
+    return _result(compiled, x, g, lam, args, stats, status, return_status, dense, solve_time,
+                   t_start, iterations, refinements, seed, objective)
+
+
+def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str, Any]:
+    """Largest violation of signal constraints and joint ranges on a dense uniform grid."""
+    pr = compiled.problem
+    n_dense = pr.dense_factor * (pr.samples - 1) + 1
+    s = np.linspace(0.0, 1.0, n_dense)
+    r = compiled.n_per_sample
+    out: dict[str, Any] = {"violation": 0.0, "label": None, "time": None,
+                           "by_row_lo": np.zeros(r), "by_row_hi": np.zeros(r)}
+    try:
+        ev = compiled.evaluate(x, args["p"], s)
+    except Exception:  # noqa: BLE001 - a model that cannot be evaluated is reported, not raised
+        out["violation"] = np.inf
+        out["label"] = "evaluation of the model on the dense grid"
+        return out
+    lo, hi = pr.joint_limits()
+    vq = _violations(ev["q"], lo[None, :], hi[None, :])
+    if vq.size and vq.max() > 0:
+        i, j = np.unravel_index(np.argmax(vq), vq.shape)
+        out.update(violation=float(vq[i, j]), label=f"{pr.coordinate_names()[j]} range",
+                   time=float(ev["t"][i]))
+    if r:
+        per = compiled.rows.kind == 1
+        lo_g = args["lbg"][per][:r][:, None]
+        hi_g = args["ubg"][per][:r][:, None]
+        G = ev["G"]
+        with np.errstate(invalid="ignore"):
+            v_lo = np.where(np.isnan(G), np.inf, np.maximum(lo_g - G, 0.0))
+            v_hi = np.where(np.isnan(G), np.inf, np.maximum(G - hi_g, 0.0))
+        out["by_row_lo"] = v_lo.max(axis=1)
+        out["by_row_hi"] = v_hi.max(axis=1)
+        v = np.maximum(v_lo, v_hi)
+        c, i = np.unravel_index(np.argmax(v), v.shape)
+        if v[c, i] > out["violation"]:
+            label = compiled.rows.labels[compiled.rows.label[per][c]]
+            out.update(violation=float(v[c, i]), label=label, time=float(ev["t"][i]))
+    return out
+
+
+def _result(
+    compiled: Any, x: np.ndarray, g: np.ndarray, lam: Any, args: dict[str, Any],
+    stats: dict[str, Any], status: str, return_status: str, dense: dict[str, Any],
+    solve_time: float, t_start: float, iterations: int, refinements: int, seed: int | None,
+    objective: float,
+) -> SolveResult:
+    rows = compiled.rows
+    v_x = _violations(x, args["lbx"], args["ubx"])
+    v_g = _violations(g, args["lbg"], args["ubg"])
+    worst, worst_t = None, None
+    v_samples = 0.0
+    if v_x.size and v_x.max() > 0:
+        v_samples = float(v_x.max())
+        worst = "variable bounds"
+    ev = compiled.evaluate(x, args["p"])
+    if v_g.size and v_g.max() > v_samples:
+        k = int(np.argmax(v_g))
+        v_samples = float(v_g[k])
+        worst = rows.labels[rows.label[k]]
+        worst_t = float(ev["t"][rows.sample[k]]) if rows.sample[k] >= 0 else None
+    v_dense = float(dense["violation"])
+    if v_dense > v_samples:
+        worst, worst_t = dense["label"], dense["time"]
+    violation = max(v_samples, v_dense)
+    tol = compiled.problem.tolerance
+    if status in SUCCESS and v_dense > tol:
+        status = "violated_between_samples"
+    if status == "infeasible" or (status not in SUCCESS and violation > tol and worst):
+        where = f" at t = {worst_t:.3f} s" if worst_t is not None else ""
+        message = f"{status}: {worst!r} cannot be met (violated by {violation:.3g}{where})"
+    elif status == "violated_between_samples":
+        message = f"{status}: {worst!r} violated by {v_dense:.3g} at t = {dense['time']:.3f} s"
+    else:
+        message = f"{status}: IPOPT {return_status}"
+    terms = {}
+    if len(compiled.integrand_names):
+        T = ev["T"]
+        values = T * (ev["L"] @ compiled.w)
+        terms = {name: float(v) for name, v in zip(compiled.integrand_names, values)}
+    it = stats.get("iterations", {}) or {}
+    inf_pr = float(it["inf_pr"][-1]) if it.get("inf_pr") else float("nan")
+    inf_du = float(it["inf_du"][-1]) if it.get("inf_du") else float("nan")
+    C, T, z = compiled.decode(x, args["p"])
+    return SolveResult(
+        status=status, message=message, return_status=return_status, iterations=iterations,
+        objective=objective, objective_terms=terms,
+        constraint_violation=violation, violation_samples=v_samples, violation_dense=v_dense,
+        worst_constraint=worst if violation > 0 else None,
+        worst_time_s=worst_t if violation > 0 else None,
+        primal_infeasibility=inf_pr, dual_infeasibility=inf_du,
+        build_time_s=compiled.build_time_s, solve_time_s=solve_time,
+        total_time_s=time.perf_counter() - t_start, refinements=refinements,
+        x=x, lam_x=lam[0], lam_g=lam[1], duration=T, control_points=C,
+        design={d.name: float(z[i]) for i, d in enumerate(compiled.problem.design)},
+        time=ev["t"], q=ev["q"], qd=ev["qd"], qdd=ev["qdd"], signals=ev["signals"],
+        segments=compiled.problem.segments, seed=seed,
+    )
+
+
+def _failed(
+    compiled: Any, x: np.ndarray, args: dict[str, Any], message: str, solve_time: float,
+    t_start: float, iterations: int, seed: int | None,
+) -> SolveResult:
+    C, T, z = compiled.decode(x, args["p"])
+    nan = float("nan")
+    blank = np.full((len(compiled.s), compiled.n), nan)
+    design = {d.name: float(z[i]) for i, d in enumerate(compiled.problem.design)}
+    return SolveResult(
+        status="failed", message=message, return_status="exception", iterations=iterations,
+        objective=nan, objective_terms={}, constraint_violation=nan, violation_samples=nan,
+        violation_dense=nan, worst_constraint=None, worst_time_s=None,
+        primal_infeasibility=nan, dual_infeasibility=nan, build_time_s=compiled.build_time_s,
+        solve_time_s=solve_time, total_time_s=time.perf_counter() - t_start, refinements=0,
+        x=x, lam_x=np.zeros_like(x), lam_g=np.zeros(len(args["lbg"])), duration=T,
+        control_points=C, design=design, time=compiled.s * T, q=blank, qd=blank.copy(),
+        qdd=blank.copy(), signals={}, segments=compiled.problem.segments, seed=seed,
+    )
