@@ -21,8 +21,13 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/mypy src
 
-test: lint
+test: lint chromium
 	$(BIN)/python -m pytest --cov=sitstand --cov-report=term
+
+# the report's browser test needs Debian's chromium (tests/test_report_browser.py)
+.PHONY: chromium
+chromium:
+	command -v chromium >/dev/null || (apt-get update && apt-get install -y chromium)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py

@@ -121,3 +121,21 @@ def aided_run(samples: int = 201, duration: float = 2.0, name: str = "aided-spri
     summary = _summary(name, traj, ("knee", "hip"))
     return RunResult(name, traj, summary, geometry, chain, spec,
                      f'# synthetic\nscenario = "{name}"\n')
+
+
+_FOLDERS: dict[str, object] = {}
+
+
+def compare_folder(tmp_path_factory, frames: int = 24):
+    """A ``compare`` results folder of the two synthetic runs, written once per session."""
+    from sitstand.report import write_results
+
+    if "compare" not in _FOLDERS:
+        out = tmp_path_factory.mktemp("report") / "compare"
+        runs = {"unaided": unaided_run(), "aided-spring": aided_run()}
+        comparison = {"knee_peak_reduction_pct": 2.7, "any_joint_peak_higher_with_device": True,
+                      "unaided": runs["unaided"].summary}
+        write_results(out, runs, comparison=comparison, solver_log="EXIT: synthetic <ok>\n",
+                      frames=frames)
+        _FOLDERS["compare"] = (out, runs, frames)
+    return _FOLDERS["compare"]
