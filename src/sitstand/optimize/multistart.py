@@ -1,0 +1,194 @@
+"""Seeded multistart: the solver is local, so search from several random starts.
+
+The study (section 3.3.1) chose "more than five sets of random starting points" for each
+boundary condition. Here the starts are random control points within the joint ranges
+(and a random duration and design within their bounds), drawn from one seeded generator
+in the parent process, so the set of starts, and therefore the result, does not depend
+on how many processes solve them.
+
+Parallel solving forks worker processes that inherit the built problem (nothing is
+rebuilt or pickled but the starts and the results); ``processes=1`` solves in-process.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sitstand.errors import InputError
+from sitstand.optimize.solve import SolveResult, solve
+
+
+@dataclass
+class Optimum:
+    """A distinct local optimum: its best result and which starts reached it."""
+
+    result: SolveResult
+    starts: list[int] = field(default_factory=list)
+
+    @property
+    def count(self) -> int:
+        return len(self.starts)
+
+
+@dataclass
+class MultistartResult:
+    """All results of a multistart, the best, and the distinct local optima.
+
+    Attributes:
+        best: the successful result with the least objective (None if none succeeded).
+        optima: distinct local optima, best first.
+        results: every start's result, in the order of the starts.
+        starts: the starting points x0 (n_starts, n_x).
+        wall_time_s: the whole multistart, s.
+        processes: how many processes solved.
+    """
+
+    best: SolveResult | None
+    optima: list[Optimum]
+    results: list[SolveResult]
+    starts: np.ndarray
+    wall_time_s: float
+    processes: int
+
+    @property
+    def successes(self) -> int:
+        return sum(r.success for r in self.results)
+
+
+def random_starts(
+    compiled: Any,
+    count: int,
+    seed: int = 0,
+    spread: float = 1.0,
+    args: dict[str, Any] | None = None,
+) -> np.ndarray:
+    """``count`` random starting points x0 (count, n_x), reproducible from ``seed``.
+
+    Free control points are drawn uniformly in the joint ranges and mixed with the
+    straight-line guess: ``x = line + spread · (uniform − line)`` (``spread = 1``: uniform
+    in the ranges; smaller: closer to the straight line). Where a range is unbounded, a
+    normal perturbation of ``spread`` times the joint's travel (at least 1) is used.
+    """
+    if count < 1:
+        raise InputError(f"starts: must be >= 1, got {count}")
+    if not (0 < spread <= 1):
+        raise InputError(f"spread: must be within (0, 1], got {spread}")
+    args = compiled.arguments() if args is None else args
+    pr = compiled.problem
+    lo, hi = pr.joint_limits()
+    sp = compiled.spline
+    dur = args["duration"]
+    line = sp.initial_guess(args["bc"], float(args["T0"]), lo, hi)  # (n_free, n)
+    start = args["bc"].get(("start", 0), np.zeros(compiled.n))
+    end = args["bc"].get(("end", 0), start)
+    travel = np.maximum(np.abs(np.asarray(end) - np.asarray(start)), 1.0)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        u = rng.uniform(size=line.shape)
+        bounded = np.isfinite(lo) & np.isfinite(hi)
+        box = np.where(bounded, np.where(bounded, lo, 0) + u * np.where(bounded, hi - lo, 0),
+                       np.nan)
+        normal = line + spread * travel[None, :] * rng.standard_normal(line.shape)
+        free = np.where(np.isnan(box), normal, line + spread * (np.nan_to_num(box) - line))
+        T = float(rng.uniform(dur.lower, dur.upper)) if compiled.free_T else float(args["T0"])
+        z = np.array([rng.uniform(d.lower, d.upper) for d in pr.design])
+        x = compiled.encode(free, T, z)
+        out.append(np.clip(x, args["lbx"], args["ubx"]))
+    return np.array(out)
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _solve_one(job: tuple[int, np.ndarray]) -> SolveResult:
+    index, x0 = job
+    kwargs = _WORKER["kwargs"]
+    return solve(_WORKER["compiled"], initial=x0, seed=index, **kwargs)
+
+
+def multistart(
+    compiled: Any,
+    starts: int = 20,
+    seed: int = 0,
+    processes: int = 2,
+    spread: float = 1.0,
+    parameters: Any = None,
+    boundary: Any = None,
+    duration: Any = None,
+    include_default: bool = False,
+    x_tolerance: float = 1e-3,
+    f_tolerance: float = 1e-6,
+) -> MultistartResult:
+    """Solve from ``starts`` seeded random starts; return the best and the distinct optima.
+
+    Args:
+        compiled: a built problem.
+        starts: number of random starts.
+        seed: seed of the generator of the starts (same seed, same result).
+        processes: worker processes (forked; 1 = in this process).
+        spread: see :func:`random_starts`.
+        parameters, boundary, duration: as in :func:`~sitstand.optimize.solve.solve`.
+        include_default: also solve from the default straight-line start (index −1).
+        x_tolerance: two optima are the same if their control points differ by at most
+            this (rad or m) and ...
+        f_tolerance: ... their objectives by at most this, relative.
+
+    Raises:
+        InputError for input visible before solving (as in ``solve``).
+    """
+    t0 = time.perf_counter()
+    if processes < 1:
+        raise InputError(f"processes: must be >= 1, got {processes}")
+    args = compiled.arguments(parameters, boundary, duration)
+    x_starts = random_starts(compiled, starts, seed, spread, args)
+    jobs: list[tuple[int, np.ndarray]] = list(enumerate(x_starts))
+    if include_default:
+        from sitstand.optimize.solve import initial_x
+
+        jobs.insert(0, (-1, initial_x(compiled, None, args)))
+    kwargs = {"parameters": parameters, "boundary": boundary, "duration": duration}
+    _WORKER.update(compiled=compiled, kwargs=kwargs)
+    used = min(processes, len(jobs))
+    try:
+        if used == 1 or "fork" not in multiprocessing.get_all_start_methods():
+            used = 1
+            results = [_solve_one(job) for job in jobs]
+        else:
+            context = multiprocessing.get_context("fork")
+            with context.Pool(used) as pool:
+                results = pool.map(_solve_one, jobs, chunksize=1)
+    finally:
+        _WORKER.clear()
+    optima = distinct_optima(results, x_tolerance, f_tolerance)
+    best = optima[0].result if optima else None
+    return MultistartResult(best, optima, results, np.array([j[1] for j in jobs]),
+                            time.perf_counter() - t0, used)
+
+
+def distinct_optima(
+    results: list[SolveResult], x_tolerance: float = 1e-3, f_tolerance: float = 1e-6
+) -> list[Optimum]:
+    """Group successful results into distinct optima (best first)."""
+    ok = sorted((r for r in results if r.success), key=lambda r: r.objective)
+    optima: list[Optimum] = []
+    for r in ok:
+        for o in optima:
+            ref = o.result
+            same_f = abs(r.objective - ref.objective) <= f_tolerance * max(1.0, abs(ref.objective))
+            same_x = (
+                r.control_points.shape == ref.control_points.shape
+                and float(np.max(np.abs(r.control_points - ref.control_points))) <= x_tolerance
+                and abs(r.duration - ref.duration) <= x_tolerance
+            )
+            if same_f and same_x:
+                o.starts.append(r.seed if r.seed is not None else -1)
+                break
+        else:
+            optima.append(Optimum(r, [r.seed if r.seed is not None else -1]))
+    return optima
