@@ -34,8 +34,12 @@ COLOURS = {"ankle": "#1b9e77", "knee": "#d95f02", "hip": "#7570b3", "shoulder": 
 
 
 def _figure(rows: int, cols: int = 1, height: float = 2.3) -> tuple[Figure, np.ndarray]:
-    fig = Figure(figsize=(7.0, 0.6 + height * rows), dpi=DPI, layout="constrained")
+    total = 0.95 + height * rows
+    fig = Figure(figsize=(7.0, total), dpi=DPI)
     FigureCanvasAgg(fig)
+    # fixed margins in inches: matplotlib's automatic layouts cost ~0.1 s a figure
+    fig.subplots_adjust(left=0.85 / 7.0, right=1 - 0.15 / 7.0, top=1 - 0.4 / total,
+                        bottom=0.55 / total, hspace=0.15)
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
     return fig, axes.ravel()
 
