@@ -188,3 +188,17 @@ def test_nan_and_numpy_values_become_json():
              "d": (np.bool_(True), None)}
     assert json_ready(value) == {"a": None, "b": [3, None], "c": [1.0, 2.0], "d": [True, None]}
     json.dumps(json_ready(value), allow_nan=False)
+
+
+def test_a_run_with_angles_only(tmp_path):
+    """The least a run can hold: time and the three angles (no rates, torques or loads)."""
+    full = unaided_run(samples=31)
+    keep = ("time_s", "ankle_q_rad", "knee_q_rad", "hip_q_rad")
+    run = replace(full, trajectory={k: full.trajectory[k] for k in keep},
+                  summary={"scenario": "bare", "where": Path("x")})
+    out = write_results(tmp_path / "bare", run, frames=4, snapshots=2)
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert pngs == ["joint_angles.png", "snapshots.png"]
+    assert not (out / "grf.mot").exists()  # no loads to write
+    assert (out / "motion.mot").is_file() and (out / "model.osim").is_file()
+    assert json.loads((out / "summary.json").read_text()) == {"scenario": "bare", "where": "x"}

@@ -35,6 +35,8 @@ th { background: #f0f3f7; }
 pre { background: #f6f8fa; border: 1px solid #ddd; padding: .7em; overflow-x: auto;
       font-size: .85em; max-height: 30em; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
+.grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(460px, 1fr));
+        gap: 0 1em; }
 figcaption { font-size: .9em; color: #555; }
 .files { font-size: .85em; color: #555; }
 """
@@ -162,9 +164,10 @@ def _run_section(page: RunPage, several: bool) -> str:
     if page.snapshots is not None:
         out.append(_image(page.snapshots, "snapshots", f"{run.name}: snapshots"))
     if page.figures:
-        out.append("<h3>Figures</h3>")
+        out.append('<h3>Figures</h3><div class="grid">')
         for path in page.figures:
             out.append(_image(path, "figure", f"{run.name}: {CAPTIONS.get(path.name, path.name)}"))
+        out.append("</div>")
     files = ", ".join(f"{where}{n}" for n in ("trajectory.csv", "summary.json", "motion.mot",
                                               "grf.mot", "model.osim"))
     out.append(f'<p class="files">Files: {_esc(files)}</p></section>')
@@ -199,9 +202,10 @@ def report_html(
         out.append('<section id="comparison"><h2>Comparison</h2>')
         scalars = {k: v for k, v in comparison.items() if not isinstance(v, Mapping)}
         out.append(_table(["measure", "value"], [[k, json_ready(v)] for k, v in scalars.items()]))
+        out.append('<div class="grid">')
         for path in comparison_figures:
             out.append(_image(path, "figure", f"comparison: {CAPTIONS.get(path.name, path.name)}"))
-        out.append("</section>")
+        out.append("</div></section>")
     for page in pages:
         out.append(_run_section(page, several))
     out.append('<section id="solver-log"><h2>Solver log</h2>')

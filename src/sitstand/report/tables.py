@@ -8,8 +8,9 @@ sorted order.  Numbers are written as the shortest text that reads back to the s
 double (so the file reads back bit for bit); NaN as ``nan`` (e.g. the centre of pressure
 where the feet carry no weight).
 
-JSON: ``json_ready`` values, NaN/inf written as ``null``, keys in the given order,
-two-space indent, a final newline.
+JSON: ``json_ready`` values, NaN/inf written as ``null``, any other object that JSON
+cannot hold (a Path, an enum) as its ``str``; keys in the given order, two-space indent,
+a final newline.
 """
 
 from __future__ import annotations
@@ -64,8 +65,8 @@ def read_trajectory_csv(path: Path) -> dict[str, np.ndarray]:
 
 def write_json(path: Path, value: Any) -> Path:
     """Write ``value`` as JSON (NaN/inf as null); returns the path."""
-    path.write_text(json.dumps(json_ready(value), indent=2, allow_nan=False) + "\n",
-                    encoding="utf-8")
+    text = json.dumps(json_ready(value), indent=2, allow_nan=False, default=str)
+    path.write_text(text + "\n", encoding="utf-8")
     return path
 
 
