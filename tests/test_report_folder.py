@@ -15,11 +15,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from report_synthetic import compare_folder, unaided_run
+from report_synthetic import aided_run, compare_folder, unaided_run
 
+from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.errors import InputError
+from sitstand.io.osim_model import six_bar_chain
+from sitstand.mechanism.chain import parameter_vector
+from sitstand.mechanism.human_device import human_device_loop
 from sitstand.report import check_output_folder, write_results
-from sitstand.report.run import json_ready
+from sitstand.report.run import json_ready, split_device_chain
 from sitstand.report.tables import read_trajectory_csv
 
 RUN_FILES = ("trajectory.csv", "summary.json", "model.osim", "motion.mot", "grf.mot",
@@ -202,3 +206,29 @@ def test_a_run_with_angles_only(tmp_path):
     assert not (out / "grf.mot").exists()  # no loads to write
     assert (out / "motion.mot").is_file() and (out / "model.osim").is_file()
     assert json.loads((out / "summary.json").read_text()) == {"scenario": "bare", "where": "x"}
+
+
+def test_the_device_coordinates_must_close_the_models_loop(tmp_path):
+    run = aided_run(samples=21)
+    shifted = dict(run.trajectory, shoulder_q_rad=run.trajectory["shoulder_q_rad"] + np.pi / 2)
+    with pytest.raises(InputError, match=r"shoulder_q_rad: 1.57 from the loop closure"):
+        write_results(tmp_path / "out", replace(run, trajectory=shifted))
+    wrapped = dict(run.trajectory, shoulder_q_rad=run.trajectory["shoulder_q_rad"] - 2 * np.pi)
+    write_results(tmp_path / "ok", replace(run, trajectory=wrapped), frames=2, snapshots=2)
+    with pytest.raises(InputError, match="split_device_chain"):
+        write_results(tmp_path / "out", replace(run, chain=six_bar_chain(run.chain,
+                                                                         run.device_spec)))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok"]
+
+
+def test_split_device_chain_inverts_six_bar_chain():
+    body = three_link_body(Subject(mass_kg=64.0, height_m=1.68, sex="female"))
+    closed = human_device_loop(body, ground_point_x=0.3)
+    human, spec = split_device_chain(closed.chain, closed.loops[0].ground)
+    rebuilt = six_bar_chain(human, spec)
+    assert rebuilt.joint_names == closed.chain.joint_names
+    assert np.array_equal(parameter_vector(rebuilt), parameter_vector(closed.chain))
+    assert np.array_equal(parameter_vector(human), parameter_vector(human_chain(body)))
+    assert human.end.a == body.hat.length_m
+    with pytest.raises(InputError, match="expected joints"):
+        split_device_chain(human, (0.3, 0.0, 0.0))

@@ -8,6 +8,6 @@ trajectory's keys and :mod:`.folder` for the layout).
 """
 
 from sitstand.report.folder import check_output_folder, write_results
-from sitstand.report.run import RunResult
+from sitstand.report.run import RunResult, split_device_chain
 
-__all__ = ["RunResult", "check_output_folder", "write_results"]
+__all__ = ["RunResult", "check_output_folder", "split_device_chain", "write_results"]

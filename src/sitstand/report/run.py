@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from sitstand.errors import InputError
-from sitstand.io.osim_model import DeviceSpec
-from sitstand.mechanism.chain import Chain
+from sitstand.io.osim_model import DeviceSpec, device_closure
+from sitstand.mechanism.chain import Chain, EndFrame, JointType
 
 JOINTS = ("ankle", "knee", "hip", "shoulder", "device")
 """Every joint a trajectory may hold, in chain order."""
@@ -155,8 +155,68 @@ def validate_run(run: RunResult) -> None:
     if tuple(run.chain.joint_names[:3]) != HUMAN_JOINTS:
         raise InputError(f"{label}.chain: joints must start with {HUMAN_JOINTS}, "
                          f"got {run.chain.joint_names}")
+    if run.chain.n != 3 or run.chain.end is None:
+        raise InputError(f"{label}.chain: expected the human's 3-joint chain with its end frame "
+                         "at the shoulders (split a human+device chain with split_device_chain)")
     if not isinstance(run.summary, Mapping):
         raise InputError(f"{label}.summary: must be a mapping")
+    if run.device_spec is not None:
+        _check_closure(run, label, time)
+
+
+CLOSURE_TOLERANCE = 1e-6
+"""How far (rad, m) the trajectory's shoulder and device coordinates may be from the loop
+closure of ``model.osim`` (the optimiser closes the loop to ~1e-9)."""
+
+
+def _check_closure(run: RunResult, label: str, time: np.ndarray) -> None:
+    """The device's coordinates must be the DH joint variables of the model's six-bar."""
+    t = run.trajectory
+    present = [j for j in ("shoulder", "device") if q_key(j) in t]
+    if not present:
+        return
+    assert run.device_spec is not None
+    q_h = np.column_stack([np.asarray(t[q_key(j)], dtype=float) for j in HUMAN_JOINTS])
+    closure = np.array([device_closure(run.chain, run.device_spec, row) for row in q_h])
+    for joint in present:
+        column = 0 if joint == "shoulder" else 1
+        diff = np.asarray(t[q_key(joint)], dtype=float) - closure[:, column]
+        if joint == "shoulder":
+            diff = (diff + math.pi) % (2 * math.pi) - math.pi
+        k = int(np.argmax(np.abs(diff)))
+        if abs(diff[k]) > CLOSURE_TOLERANCE:
+            raise InputError(
+                f"{label}.trajectory.{q_key(joint)}: {diff[k]:.3g} from the loop closure of the "
+                f"model at t={time[k]:.3g} s (expected the six-bar's DH joint variable with the "
+                "tip on device_spec.ground_point)")
+
+
+def split_device_chain(chain: Chain, ground_point: Any) -> tuple[Chain, DeviceSpec]:
+    """The human's chain and the :class:`DeviceSpec` of a human+device six-bar chain.
+
+    For ``sitstand.mechanism.human_device.human_device_chain`` (Table 4.1): joints
+    ``ankle, knee, hip, shoulder, device``; the shoulder's fixed row becomes the human's
+    end frame (the shoulders), the sleeve's and rod's links the spec's.  Inverse of
+    :func:`sitstand.io.osim_model.six_bar_chain`.
+
+    Args:
+        ground_point: shape (3,), m: where the tip stands (the loop closure's ground).
+    """
+    names = chain.joint_names
+    if names != (*HUMAN_JOINTS, "shoulder", "device"):
+        raise InputError(f"{chain.name}: expected joints {HUMAN_JOINTS + ('shoulder', 'device')},"
+                         f" got {names}")
+    shoulder, slide = chain.joints[3], chain.joints[4]
+    standard = (shoulder.type is JointType.REVOLUTE and slide.type is JointType.PRISMATIC
+                and abs(float(slide.alpha) + math.pi / 2) < 1e-12
+                and all(abs(float(x)) < 1e-12 for x in (slide.a, slide.d, slide.theta)))
+    if not standard:
+        raise InputError(f"{chain.name}: the device rows are not Table 4.1's (revolute shoulder;"
+                         " prismatic device with alpha = -pi/2, a = d = theta = 0)")
+    end = EndFrame(alpha=shoulder.alpha, a=shoulder.a, d=shoulder.d, theta=shoulder.theta)
+    human = Chain(name=chain.name, joints=chain.joints[:3], gravity=chain.gravity, end=end)
+    spec = DeviceSpec(np.asarray(ground_point, dtype=float), sleeve=shoulder.link, rod=slide.link)
+    return human, spec
 
 
 def json_ready(value: Any) -> Any:
@@ -194,5 +254,6 @@ __all__ = [
     "q_key",
     "rate_keys",
     "series",
+    "split_device_chain",
     "validate_run",
 ]
