@@ -50,7 +50,7 @@ def test_device_drawn_from_the_shoulders_to_its_ground_point():
     assert np.abs(drawn.feet_point[:, 0] - run.trajectory["cop_x_m"]).max() < 1e-12
 
 
-@pytest.mark.parametrize("n_frames", [2, 13])
+@pytest.mark.parametrize("n_frames", [2, 13, 250])  # 250: times closer than the label shows
 def test_gif_has_the_frames_asked_and_the_head_rises(tmp_path, n_frames):
     run = unaided_run()
     frames = write_animation(tmp_path / "a.gif", run, n_frames=n_frames)

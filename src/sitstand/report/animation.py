@@ -102,7 +102,8 @@ class _Pose:
         self.arrows.set_offsets(o)
         self.arrows.set_UVC(v[:, 0], v[:, 1])
         if self.text is not None and self.bar is not None:
-            self.text.set_text(f"t = {f.time[k]:.2f} s")
+            # the frame number keeps every frame distinct, however close the times
+            self.text.set_text(f"t = {f.time[k]:.2f} s   ({k + 1}/{f.n_frames})")
             span = f.time[-1] - f.time[0]
             share = (f.time[k] - f.time[0]) / span if span > 0 else 1.0
             self.bar.set_data([0.02, 0.02 + 0.96 * share], [0.01, 0.01])
