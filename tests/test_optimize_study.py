@@ -187,13 +187,24 @@ def rich_problem() -> Problem:
     )
 
 
-def test_structured_derivatives_equal_casadis_own() -> None:
-    problem = rich_problem()
+def fixed_constrained_problem() -> Problem:
+    """Fixed T (the chain rule is a re-indexing), per-sample constraints, peak epigraph."""
+    return study_problem(
+        bounded=True, criteria={"dynamic_effort": 1.0, "peak_torque": 3.0},
+        constraints=[K.nonnegative("grf", 1), K.window("com", 0, -0.1, 0.3),
+                     K.ratio_window(("ground_moment", 0), ("grf", 1), -0.05, 0.2)],
+    )
+
+
+@pytest.mark.parametrize("make", [rich_problem, fixed_constrained_problem])
+def test_structured_derivatives_equal_casadis_own(make) -> None:
+    problem = make()
     structured, expanded = build(problem, mode="structured"), build(problem, mode="expand")
     args = structured.arguments()
     rng = np.random.default_rng(2)
+    z = [40.0] if structured.n_z else None
     x = np.clip(structured.encode(structured.spline.initial_guess(args["bc"], 2.0), 2.3,
-                                  [40.0], [200.0]), args["lbx"], args["ubx"])
+                                  z, [200.0]), args["lbx"], args["ubx"])
     x = x + 0.02 * rng.standard_normal(x.size)
     P = args["p"]
     lam = rng.standard_normal(structured.constraint_values(x, P).size)

@@ -1,11 +1,16 @@
-"""Compile CasADi functions to C once and keep the shared library (a content-addressed cache).
+"""Compile CasADi functions to C once and keep the shared libraries (a content-addressed cache).
 
-CasADi's own JIT compiles on every build. Here the functions are code-generated into
-one C file; its SHA-256 (with the compiler flags) names a shared library in the cache
-directory (``$SITSTAND_CACHE`` or ``~/.cache/sitstand/jit``); the library is compiled
-only if absent (written under a temporary name and renamed, so parallel builds do not
-collide) and loaded with ``casadi.external``. A later build of the same structure
-costs the code generation and a ``dlopen``: milliseconds.
+CasADi's own JIT compiles on every build. Here each function is code-generated into its
+own C file; the file's SHA-256 (with the compiler flags) names a shared library in the
+cache directory (``$SITSTAND_CACHE`` or ``~/.cache/sitstand/jit``). Missing libraries are
+compiled concurrently (one compiler process per function, so the largest function sets
+the wall time), each written under a temporary name and renamed, so parallel builds do
+not collide; then they are loaded with ``casadi.external``. A later build of the same
+structure costs the code generation and a ``dlopen``: milliseconds.
+
+Flags: ``-Og`` compiled the unaided problem's functions in 0.3 s against 0.7 s for
+``-O1`` and 0.9 s for ``-O2``, and the solves were as fast (measured side by side);
+``-O0`` solved 1.5 times slower. ``$SITSTAND_CFLAGS`` replaces the optimisation flags.
 """
 
 from __future__ import annotations
@@ -19,7 +24,14 @@ from pathlib import Path
 
 import casadi as ca
 
-FLAGS = ("-O2", "-fPIC", "-shared")
+FLAGS = ("-Og",)
+REQUIRED = ("-fPIC", "-shared", "-w")
+
+
+def flags() -> tuple[str, ...]:
+    """Compiler flags: :data:`FLAGS` (or ``$SITSTAND_CFLAGS``) and -fPIC -shared -w."""
+    custom = os.environ.get("SITSTAND_CFLAGS")
+    return (*(custom.split() if custom else FLAGS), *REQUIRED)
 
 
 def cache_dir() -> Path:
@@ -37,6 +49,13 @@ def compiler() -> str | None:
     return None
 
 
+def _source(function: ca.Function, tmp: str) -> bytes:
+    gen = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
+    gen.add(function)
+    gen.generate(tmp + os.sep)
+    return Path(tmp, f"{function.name()}.c").read_bytes()
+
+
 def compile_functions(functions: list[ca.Function], stem: str = "sitstand") -> list[ca.Function]:
     """The same functions, compiled to C (through the cache); unchanged if no compiler.
 
@@ -46,21 +65,26 @@ def compile_functions(functions: list[ca.Function], stem: str = "sitstand") -> l
     cc = compiler()
     if cc is None:
         return functions
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"{stem}.c", {"with_header": False})
-        for f in functions:
-            gen.add(f)
-        gen.generate(tmp + os.sep)
-        source = Path(tmp, f"{stem}.c").read_bytes()
-    digest = hashlib.sha256(source + " ".join(FLAGS).encode()).hexdigest()[:24]
+    used = flags()
     directory = cache_dir()
-    library = directory / f"{stem}_{digest}.so"
-    if not library.exists():
-        with tempfile.TemporaryDirectory(dir=directory) as tmp:
-            c_file = Path(tmp, f"{stem}.c")
-            c_file.write_bytes(source)
+    libraries: list[Path] = []
+    jobs: list[tuple[subprocess.Popen[bytes], Path, Path]] = []
+    with tempfile.TemporaryDirectory(dir=directory) as tmp:
+        for f in functions:
+            source = _source(f, tmp)
+            digest = hashlib.sha256(source + " ".join(used).encode()).hexdigest()[:24]
+            library = directory / f"{stem}_{f.name()}_{digest}.so"
+            libraries.append(library)
+            if library.exists():
+                continue
+            c_file = Path(tmp, f"{f.name()}.c")
             out = Path(tmp, library.name)
-            subprocess.run([cc, *FLAGS, str(c_file), "-o", str(out), "-lm"], check=True,
-                           capture_output=True)
+            process = subprocess.Popen([cc, *used, str(c_file), "-o", str(out), "-lm"],
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            jobs.append((process, out, library))
+        for process, out, library in jobs:
+            _, err = process.communicate()
+            if process.returncode != 0:
+                raise RuntimeError(f"C compilation failed: {err.decode()[:500]}")
             os.replace(out, library)
-    return [ca.external(f.name(), str(library)) for f in functions]
+    return [ca.external(f.name(), str(lib)) for f, lib in zip(functions, libraries)]

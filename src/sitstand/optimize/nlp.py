@@ -37,7 +37,12 @@ from sitstand.optimize.criteria import Criterion
 from sitstand.optimize.jit import compile_functions
 from sitstand.optimize.problem import Problem, fixed_mask, sample_points
 from sitstand.optimize.signals import SampleSignals, check_signals_function
-from sitstand.optimize.structured import assembly, local_sample_functions, structured_functions
+from sitstand.optimize.structured import (
+    assembly,
+    local_sample_functions,
+    structured_functions,
+)
+from sitstand.optimize.structured import mapped as map_samples
 from sitstand.trajectory.bspline import BoundaryConditions, SplineParametrisation
 
 JIT_OPTIONS: dict[str, Any] = {
@@ -51,6 +56,10 @@ DEFAULT_IPOPT: dict[str, Any] = {
     "sb": "yes",
     "tol": 1e-8,
     "max_iter": 500,
+    # Measured on the unaided problem and its constrained, free-duration, co-design and
+    # peak variants from 7 starts each: fewer iterations than the monotone default in
+    # nearly all (constrained: median 63 against 161), same optima.
+    "mu_strategy": "adaptive",
 }
 
 
@@ -110,6 +119,7 @@ class CompiledProblem:
     _probes: dict[int, ca.Function] = field(default_factory=dict, repr=False)
     _bases: dict[Any, np.ndarray] = field(default_factory=dict, repr=False)
     _warm_solver: Any = field(default=None, repr=False)
+    _default_arguments: dict[str, Any] | None = field(default=None, repr=False)
 
     # --- sizes ---------------------------------------------------------------------------
     @property
@@ -191,6 +201,10 @@ class CompiledProblem:
         """
         from sitstand.optimize.problem import Duration
 
+        default = parameters is None and boundary is None and duration is None
+        if default and self._default_arguments is not None:
+            cached = self._default_arguments
+            return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in cached.items()}
         pr = self.problem
         names = pr.coordinate_names()
         dur = pr.duration
@@ -252,8 +266,12 @@ class CompiledProblem:
             nd = len(dep)
             lbg[: nd * self.n] = np.repeat(lo, nd)
             ubg[: nd * self.n] = np.repeat(hi, nd)
-        return {"p": P, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "T0": dur.value,
-                "bc": values, "duration": dur}
+        out = {"p": P, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "T0": dur.value,
+               "bc": values, "duration": dur}
+        if default:
+            self._default_arguments = out
+            return self.arguments()
+        return out
 
     # --- decoding x -------------------------------------------------------------------
     def decode(self, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
@@ -568,21 +586,19 @@ def build(
     if structured:
         local = local_sample_functions(sample_fn, spline, s_pts, n_z + n_u, n_p, free_T,
                                        np.asarray(weights, dtype=float))
-        asm = assembly(local, spline.num_control_points(), n, free_T, n_z + n_u)
-        per_sample = [local.value, local.gradient, local.jacobian, local.hessian]
+        asm = assembly(local, spline, free_T, n_z + n_u)
+        per_sample = map_samples(local, asm)
+        counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1)))
+        maps = [_mapped_probe(probe, k) for k in counts]
+        if jit:  # the loops over the samples as C (cached on disk); the glue stays MX
+            compiled_fns = compile_functions([*per_sample, *maps], "sitstand_nlp")
+            per_sample = compiled_fns[: len(per_sample)]
+            probes = dict(zip(counts, compiled_fns[len(per_sample) :]))
         xi = ca.vertcat(ca.vec(C), T if free_T else sym(0, 1), y_x)
         nlp_function, grad_f, jac_g, hess_l = structured_functions(
             local, per_sample, asm, X, P, xi, n_p, T if not free_T else sym(1.0), s_pts,
             w_pts, r, e, f_global, g_head, g_tail,
         )
-        if jit:  # the whole NLP (loops over the samples included) as C, cached on disk
-            counts = (N, problem.dense_factor * (problem.samples - 1) + 1)
-            maps = [_mapped_probe(probe, k) for k in dict.fromkeys(counts)]
-            compiled_fns = compile_functions(
-                [nlp_function, grad_f, jac_g, hess_l, probe, *maps], "sitstand_nlp"
-            )
-            nlp_function, grad_f, jac_g, hess_l, probe = compiled_fns[:5]
-            probes = dict(zip(dict.fromkeys(counts), compiled_fns[5:]))
         derivative_options = {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_l}
     else:
         Bs = spline.spline.basis_all(s_pts)

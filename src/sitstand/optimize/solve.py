@@ -268,7 +268,11 @@ def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str
     out: dict[str, Any] = {"violation": 0.0, "label": None, "time": None,
                            "by_row_lo": np.zeros(r), "by_row_hi": np.zeros(r)}
     try:
-        ev = compiled.evaluate(x, args["p"], s)
+        if r:
+            ev = compiled.evaluate(x, args["p"], s)
+        else:  # no signal constraints: only the joint ranges, from the spline alone
+            C, T, _ = compiled.decode(x, args["p"])
+            ev = {"q": compiled._basis(s)[0] @ C, "t": s * T}
     except Exception:  # noqa: BLE001 - a model that cannot be evaluated is reported, not raised
         out["violation"] = np.inf
         out["label"] = "evaluation of the model on the dense grid"

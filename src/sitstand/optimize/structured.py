@@ -83,7 +83,8 @@ def local_sample_functions(
     common = [ul, b, s, wq, p, T_in]
     names = ["ul", "b", "s", "wq", "p", "T"]
     value = ca.Function("sample_value", common, [phi, GE], names, ["phi", "GE"])
-    gradient = ca.Function("sample_gradient", common, [ca.gradient(phi, ul)], names, ["grad"])
+    gradient = ca.Function("sample_gradient", common, [phi, ca.gradient(phi, ul)], names,
+                           ["phi", "grad"])
     jacobian = ca.Function(
         "sample_jacobian", common, [ca.densify(ca.jacobian(GE, ul))], names, ["jac"]
     )
@@ -115,65 +116,150 @@ def _column(a: np.ndarray) -> ca.DM:
 
 @dataclass(frozen=True)
 class Assembly:
-    """Index maps from the per-sample local variables to ξ, and the scatter matrices."""
+    """Where the local variables go, and the scatter matrices.
 
-    idx: np.ndarray  # (n_u, N) ξ index of each local variable of each sample
+    The samples of one span share their local variables, so their gradients and
+    Hessians are summed inside the compiled loop (``map`` with reduced outputs) and only
+    one local block per span is scattered: 8 blocks instead of 100.
+
+    Attributes:
+        idx: (n_u, N) ξ index of each local variable of each sample.
+        n_xi: size of ξ.
+        groups: per span, the slice of its (consecutive) samples.
+        target: (n_u, G) index of each span's local variables in the target space (x
+            itself when ``selection``, else ξ); −1 for a constant (an eliminated point).
+        n_target: size of the target space.
+        selection: True if ξ(x) is a constant 0/1 selection of x (fixed duration,
+            boundary conditions that fix whole control points): then the chain rule is a
+            mere re-indexing and ``D``, its products and the second-order term vanish.
+        K_grad, K_hess: sparse 0/1 summing matrices from the stacked local blocks to the
+            target gradient (n_target) and Hessian (vec, n_target²).
+        sample_target: (n_u, N) target index of each sample's local variables (−1:
+            constant), for the constraint Jacobian.
+    """
+
+    idx: np.ndarray
     n_xi: int
-    K_grad: ca.DM  # (n_xi, n_u·N)
-    K_hess: ca.DM  # (n_xi², n_u²·N)
+    groups: tuple[slice, ...]
+    target: np.ndarray
+    n_target: int
+    selection: bool
+    K_grad: ca.DM
+    K_hess: ca.DM
+    sample_target: np.ndarray
 
 
-def assembly(functions: SampleFunctions, nc: int, n: int, free_T: bool, n_y: int) -> Assembly:
+def assembly(
+    functions: SampleFunctions, spline: SplineParametrisation, free_T: bool, n_y: int
+) -> Assembly:
+    n = spline.n
+    nc = spline.num_control_points()
     N = len(functions.first)
     n_u = functions.n_u
     n_xi = nc * n + int(free_T) + n_y
     idx = np.zeros((n_u, N), dtype=int)
     for i, k in enumerate(functions.first):
         local = [(k + a) + nc * j for j in range(n) for a in range(DEGREE + 1)]
-        tail = list(range(nc * n, n_xi))
-        idx[:, i] = local + tail
-    cols = np.arange(n_u * N)
-    rows, hcols = [], []
-    for i in range(N):
-        g = idx[:, i]
-        aa, bb = np.meshgrid(np.arange(n_u), np.arange(n_u), indexing="ij")
-        rows.append((g[aa] + n_xi * g[bb]).reshape(-1, order="F"))
-        hcols.append((aa + n_u * bb).reshape(-1, order="F") + n_u * n_u * i)
-    r = np.concatenate(rows)
-    c = np.concatenate(hcols)
-    K_hess = _summing_matrix(n_xi * n_xi, n_u * n_u * N, r, c)
-    return Assembly(idx, n_xi, _summing_matrix(n_xi, n_u * N, idx.T.reshape(-1), cols), K_hess)
+        idx[:, i] = local + list(range(nc * n, n_xi))
+    Z, _ = spline.elimination()
+    n_free = spline.num_free_control_points()
+    nonzero = Z != 0
+    selection = (not free_T) and bool(
+        np.all(nonzero.sum(axis=1) <= 1) and np.all(Z[nonzero] == 1.0)
+    )
+    if selection:
+        xi_to_target = np.full(n_xi, -1, dtype=int)
+        for j in range(n):
+            for c in range(nc):
+                cols = np.flatnonzero(nonzero[c])
+                if cols.size:
+                    xi_to_target[c + nc * j] = j * n_free + int(cols[0])
+        xi_to_target[nc * n :] = n_free * n + np.arange(n_y)
+        n_target = n_free * n + n_y
+    else:
+        xi_to_target = np.arange(n_xi)
+        n_target = n_xi
+    # Consecutive samples on the same span form a group.
+    bounds = np.flatnonzero(np.diff(functions.first)) + 1
+    starts = np.concatenate([[0], bounds])
+    stops = np.concatenate([bounds, [N]])
+    groups = tuple(slice(int(a), int(b)) for a, b in zip(starts, stops))
+    G = len(groups)
+    target = np.stack([xi_to_target[idx[:, g.start]] for g in groups], axis=1)
+    grad_rows, grad_cols, hess_rows, hess_cols = [], [], [], []
+    for k in range(G):
+        t = target[:, k]
+        for a in range(n_u):
+            if t[a] >= 0:
+                grad_rows.append(t[a])
+                grad_cols.append(a + n_u * k)
+            for b in range(n_u):
+                if t[a] >= 0 and t[b] >= 0:
+                    hess_rows.append(t[a] + n_target * t[b])
+                    hess_cols.append(a + n_u * b + n_u * n_u * k)
+    K_grad = _summing_matrix(n_target, n_u * G, np.array(grad_rows), np.array(grad_cols))
+    K_hess = _summing_matrix(n_target**2, n_u * n_u * G, np.array(hess_rows),
+                             np.array(hess_cols))
+    return Assembly(idx, n_xi, groups, target, n_target, selection, K_grad, K_hess,
+                    xi_to_target[idx])
 
 
 def _summing_matrix(nrow: int, ncol: int, rows: np.ndarray, cols: np.ndarray) -> ca.DM:
-    """Sparse 0/1 matrix with ones at (rows, cols); each column has exactly one entry."""
+    """Sparse 0/1 matrix with ones at (rows, cols); each column has at most one entry."""
     sp = ca.Sparsity.triplet(nrow, ncol, [int(v) for v in rows], [int(v) for v in cols])
     return ca.DM(sp, 1.0)
 
 
 def jacobian_sparsity(
-    idx: np.ndarray, n_xi: int, r: int, e: int
+    targets: np.ndarray, n_target: int, r: int, e: int
 ) -> tuple[ca.Sparsity, np.ndarray, ca.Sparsity, np.ndarray]:
-    """Sparsity of ∂G/∂ξ (r·N × n_xi) and ∂E/∂ξ, and the order of the mapped nonzeros.
+    """Sparsity of ∂G/∂target (r·N × n_target) and ∂E/∂target, and their nonzeros' sources.
 
     The mapped per-sample Jacobian is a dense (r + e, n_u·N) block row; its column-major
-    nonzeros are permuted into the column-major order of the sparse global Jacobians.
+    nonzeros are picked (constants dropped) into the column-major order of the sparse
+    global Jacobians.
     """
-    n_u, N = idx.shape
+    n_u, N = targets.shape
     out: list[Any] = []
     for lo, size in ((0, r), (r, e)):
         rows, cols, src = [], [], []
         for i in range(N):
             for a in range(n_u):
+                if targets[a, i] < 0:
+                    continue
                 for c in range(size):
                     rows.append(i * size + c)
-                    cols.append(int(idx[a, i]))
+                    cols.append(int(targets[a, i]))
                     src.append((lo + c) + (r + e) * (a + n_u * i))
-        rows_a, cols_a, src_a = np.array(rows), np.array(cols), np.array(src)
+        rows_a, cols_a, src_a = np.array(rows, int), np.array(cols, int), np.array(src, int)
         order = np.lexsort((rows_a, cols_a))
-        sp = ca.Sparsity.triplet(size * N, n_xi, rows_a[order].tolist(), cols_a[order].tolist())
+        sp = ca.Sparsity.triplet(size * N, n_target, rows_a[order].tolist(),
+                                 cols_a[order].tolist())
         out += [sp, src_a[order]]
     return out[0], out[1], out[2], out[3]  # type: ignore[return-value]
+
+
+def mapped(functions: SampleFunctions, asm: Assembly) -> list[ca.Function]:
+    """The per-sample functions repeated over the samples, as a flat list.
+
+    ``[value (all N), jacobian (all N), gradient and hessian per distinct span size
+    (summed over the span's samples)]``; p, T (and sigma) are shared.
+    """
+    N = len(functions.first)
+    out = [_map(functions.value, N, [4, 5], [], f"sample_value_x{N}"),
+           _map(functions.jacobian, N, [4, 5], [], f"sample_jacobian_x{N}")]
+    for size in sorted({g.stop - g.start for g in asm.groups}):
+        out.append(_map(functions.gradient, size, [4, 5], [0, 1], f"span_gradient_x{size}"))
+        out.append(_map(functions.hessian, size, [4, 5, 6], [0, 1], f"span_hessian_x{size}"))
+    return out
+
+
+def _map(f: ca.Function, count: int, shared: list[int], summed: list[int], name: str
+         ) -> ca.Function:
+    m = f.map(f"{name}_map", "serial", count, shared, summed)
+    args = [ca.MX.sym(m.name_in(i), m.sparsity_in(i)) for i in range(m.n_in())]
+    return ca.Function(name, args, m.call(args), [f.name_in(i) for i in range(f.n_in())],
+                       [f.name_out(i) for i in range(f.n_out())])
 
 
 def structured_functions(
@@ -197,8 +283,7 @@ def structured_functions(
 
     Args:
         functions: the per-sample functions (their sizes and the sample windows).
-        compiled: the four per-sample functions to call (SX or compiled C):
-            value, gradient, jacobian, hessian.
+        compiled: :func:`mapped`'s functions, as CasADi functions or compiled C.
         asm: the scatter maps.
         X, P: NLP variables and parameters (MX symbols).
         xi: ξ(X, P) (n_xi, 1).
@@ -212,33 +297,45 @@ def structured_functions(
         ``jac_g(x, p) -> (g, jac_g_x)``, ``hess_lag(x, p, lam_f, lam_g) ->
         triu_hess_gamma_x_x``.
     """
-    value_fn, gradient_fn, jacobian_fn, hessian_fn = compiled
+    value_m, jac_m = compiled[0], compiled[1]
+    sizes = sorted({g.stop - g.start for g in asm.groups})
+    grad_maps = {size: compiled[2 + 2 * k] for k, size in enumerate(sizes)}
+    hess_maps = {size: compiled[3 + 2 * k] for k, size in enumerate(sizes)}
     N = len(s_pts)
-    n_u, n_xi = functions.n_u, asm.n_xi
+    n_u = functions.n_u
     U = ca.reshape(xi[asm.idx.reshape(-1, order="F").tolist()], n_u, N)
     Bm, Sm, Wm = ca.DM(functions.b), ca.DM(s_pts).T, ca.DM(w_pts).T
     pp = P[:n_p]
-    shared = [4, 5]
-    value_m = value_fn.map("sample_value_map", "serial", N, shared, [])
     phi, GE = value_m(U, Bm, Sm, Wm, pp, T_fixed)
     f = ca.sum2(phi) + f_global
     G, E = ca.vec(GE[:r, :]), ca.vec(GE[r:, :])
     g = ca.vertcat(g_head, G, E, g_tail)
-    D = ca.jacobian(xi, X)
+    D = None if asm.selection else ca.jacobian(xi, X)
 
-    grad_m = gradient_fn.map("sample_gradient_map", "serial", N, shared, [])
-    grad_xi = ca.mtimes(asm.K_grad, ca.vec(grad_m(U, Bm, Sm, Wm, pp, T_fixed)))
-    grad_f = ca.mtimes(D.T, grad_xi) + ca.gradient(f_global, X)
+    def to_x_gradient(v: Any) -> Any:
+        return v if D is None else ca.mtimes(D.T, v)
+
+    # Gradient: one summed local block per span.
+    f_parts, grads = [], []
+    for gr in asm.groups:
+        size = gr.stop - gr.start
+        phi_k, grad_k = grad_maps[size](U[:, gr], Bm[:, gr], Sm[:, gr], Wm[:, gr], pp, T_fixed)
+        f_parts.append(phi_k)
+        grads.append(grad_k)
+    grad_target = ca.mtimes(asm.K_grad, ca.vec(ca.horzcat(*grads)))
+    grad_f = to_x_gradient(grad_target) + ca.gradient(f_global, X)
+    f_grad = ca.sum1(ca.vertcat(*f_parts)) + f_global
 
     jac_parts = [ca.jacobian(g_head, X)]
     if r + e:
-        jac_m = jacobian_fn.map("sample_jacobian_map", "serial", N, shared, [])
         nz = ca.vec(jac_m(U, Bm, Sm, Wm, pp, T_fixed))
-        spG, srcG, spE, srcE = jacobian_sparsity(asm.idx, n_xi, r, e)
-        if r:
-            jac_parts.append(ca.mtimes(ca.MX(spG, nz[srcG.tolist()]), D))
-        if e:
-            jac_parts.append(ca.mtimes(ca.MX(spE, nz[srcE.tolist()]), D))
+        targets = asm.sample_target if asm.selection else asm.idx
+        n_t = asm.n_target if asm.selection else asm.n_xi
+        spG, srcG, spE, srcE = jacobian_sparsity(targets, n_t, r, e)
+        for sp, src, rows in ((spG, srcG, r), (spE, srcE, e)):
+            if rows:
+                J = ca.MX(sp, nz[src.tolist()]) if src.size else ca.MX(sp)
+                jac_parts.append(J if D is None else ca.mtimes(J, D))
     jac_parts.append(ca.jacobian(g_tail, X))
     jac_g = ca.vertcat(*jac_parts)
 
@@ -248,22 +345,31 @@ def structured_functions(
     lam_G = ca.reshape(lam_g[n_head : n_head + r * N], r, N)
     lam_E = ca.reshape(lam_g[n_head + r * N : n_head + (r + e) * N], e, N)
     lam_s = ca.vertcat(lam_G, lam_E) if r + e else ca.MX(0, N)
-    hess_m = hessian_fn.map("sample_hessian_map", "serial", N, shared + [6], [])
-    grad_l, H_all = hess_m(U, Bm, Sm, Wm, pp, T_fixed, lam_f, lam_s)
-    grad_l_xi = ca.mtimes(asm.K_grad, ca.vec(grad_l))
-    H_xi = ca.reshape(ca.mtimes(asm.K_hess, ca.vec(H_all)), n_xi, n_xi)
-    gamma = ca.MX.sym("gamma", n_xi)
-    chain = ca.hessian(ca.dot(gamma, xi), X)[0]
-    chain_fn = ca.Function("chain_rule", [X, P, gamma], [chain])
+    grad_l, hessians = [], []
+    for gr in asm.groups:
+        size = gr.stop - gr.start
+        gl_k, H_k = hess_maps[size](U[:, gr], Bm[:, gr], Sm[:, gr], Wm[:, gr], pp, T_fixed,
+                                    lam_f, lam_s[:, gr])
+        grad_l.append(gl_k)
+        hessians.append(H_k)
+    n_t = asm.n_target
+    H_target = ca.reshape(ca.mtimes(asm.K_hess, ca.vec(ca.horzcat(*hessians))), n_t, n_t)
     lam_head = lam_g[:n_head]
     lam_tail = lam_g[n_head + (r + e) * N :]
     lag_global = lam_f * f_global + ca.dot(lam_head, g_head) + ca.dot(lam_tail, g_tail)
     H_global = ca.hessian(lag_global, X)[0]
-    H = ca.mtimes([D.T, H_xi, D]) + chain_fn(X, P, grad_l_xi) + H_global
+    if D is None:
+        H = H_target + H_global
+    else:  # chain rule through ξ(x): Dᵀ H D + second-order term of ξ
+        gl_xi = ca.mtimes(asm.K_grad, ca.vec(ca.horzcat(*grad_l)))
+        gamma = ca.MX.sym("gamma", asm.n_xi)
+        chain = ca.hessian(ca.dot(gamma, xi), X)[0]
+        chain_fn = ca.Function("chain_rule", [X, P, gamma], [chain])
+        H = ca.mtimes([D.T, H_target, D]) + chain_fn(X, P, gl_xi) + H_global
     H = ca.triu(0.5 * (H + H.T))
 
     nlp = ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"])
-    grad = ca.Function("nlp_grad_f", [X, P], [f, grad_f], ["x", "p"], ["f", "grad_f_x"])
+    grad = ca.Function("nlp_grad_f", [X, P], [f_grad, grad_f], ["x", "p"], ["f", "grad_f_x"])
     jac = ca.Function("nlp_jac_g", [X, P], [g, jac_g], ["x", "p"], ["g", "jac_g_x"])
     hess = ca.Function(
         "nlp_hess_l", [X, P, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"],
