@@ -237,3 +237,46 @@ def test_study_problem_reads_the_trunk_rate_in_rad_per_s(trunk_rate_deg: float) 
     assert np.allclose(result.q[0], np.array([63, 110, -113]) * DEG, atol=1e-12)
     assert np.allclose(result.q[-1], np.array([90, 0, 0]) * DEG, atol=1e-12)
     assert np.allclose(result.qd[-1], 0.0, atol=1e-12)
+
+
+def test_jit_build_is_cached_and_solves_the_same(tmp_path, monkeypatch, bounded) -> None:
+    from sitstand.optimize.jit import compiler
+
+    if compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
+    first = build(study_problem(bounded=True), jit=True)
+    libraries = sorted(p.name for p in tmp_path.glob("*.so"))
+    assert libraries  # compiled
+    second = build(study_problem(bounded=True), jit=True)
+    assert sorted(p.name for p in tmp_path.glob("*.so")) == libraries  # reused, not rebuilt
+    _, reference = bounded
+    for compiled in (first, second):
+        result = compiled.solve()
+        assert result.objective == pytest.approx(reference.objective, rel=1e-12)
+        assert np.allclose(result.x, reference.x, atol=1e-9)
+    runs = multistart(second, starts=4, seed=1, processes=2)  # forked workers use the C too
+    assert runs.successes == 4 and len(runs.optima) == 1
+
+
+def test_mx_mode_agrees(bounded) -> None:
+    _, reference = bounded
+    result = build(study_problem(bounded=True), mode="mx").solve()
+    assert result.objective == pytest.approx(reference.objective, rel=1e-10)
+
+
+def test_duration_dependent_control_point_limit_is_enforced() -> None:
+    """Free T moves the trunk's second control point (c1 = q0 + q̇0 T / 3m): a row of g."""
+    lower = np.array([40.0, -5.0, -116.5]) * DEG
+    compiled = build(study_problem(lower=lower, upper=np.array([120.0, 140.0, 20.0]) * DEG,
+                                   duration=Duration.free(1.0, 6.0, 1.2),
+                                   criteria={"angular_jerk": 1.0}))
+    assert compiled.dep_in_g
+    result = compiled.solve()
+    assert result.success, result.message
+    # Jerk prefers the longest motion; the hull limit on c1 stops it at T = 3m·Δ/|q̇0|.
+    T_max = 3 * 8 * (lower[2] - (-113 * DEG)) / -0.85
+    assert result.duration == pytest.approx(T_max, rel=1e-6)
+    # IPOPT relaxes bounds by 1e-8 (relative): the reported violation says so.
+    assert result.control_points[1, 2] >= lower[2] - 1e-7
+    assert result.constraint_violation <= 1e-7
