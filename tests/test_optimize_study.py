@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -228,6 +230,11 @@ def test_co_design_variable_is_optimised() -> None:
     k = result.design["k_knee"]
     assert 0.0 <= k <= 150.0 and k > 1.0  # a knee-extending spring helps
     assert result.constraint_violation <= 1e-6
+    # The NLP sees k / 150 (its nominal size); unscaled, the same optimum comes out.
+    unscaled = replace(problem, design=[DesignVariable("k_knee", 0.0, 150.0, 20.0, scale=1.0)])
+    other = build(unscaled).solve()
+    assert other.design["k_knee"] == pytest.approx(k, rel=1e-6)
+    assert other.objective == pytest.approx(result.objective, rel=1e-9)
 
 
 @pytest.mark.parametrize("trunk_rate_deg", [-0.85 / DEG])

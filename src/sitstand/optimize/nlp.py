@@ -114,6 +114,7 @@ class CompiledProblem:
     jit: bool
     fixed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     mode: str = "structured"
+    design_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
     derivative_options: dict[str, Any] = field(default_factory=dict, repr=False)
     baked: np.ndarray = field(default_factory=lambda: np.zeros(0))
     _probes: dict[int, ca.Function] = field(default_factory=dict, repr=False)
@@ -259,7 +260,8 @@ class CompiledProblem:
         if self.free_T:
             lbx[sl["T"]], ubx[sl["T"]] = dur.lower, dur.upper
         for i, d in enumerate(pr.design):
-            lbx[sl["z"].start + i], ubx[sl["z"].start + i] = d.lower, d.upper
+            k = sl["z"].start + i
+            lbx[k], ubx[k] = d.lower / d.nominal, d.upper / d.nominal
         lbx[sl["u"]] = 0.0
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         if self.dep_in_g:
@@ -282,14 +284,15 @@ class CompiledProblem:
         bc = P[self.n_p : self.n_p + self.n_cond * self.n].reshape(self.n, self.n_cond).T
         powers = np.array([T**k for _, k in self.spline.conditions]).reshape(-1, 1)
         C = self.spline.control_points(free, bc * powers)
-        return C, T, np.asarray(x[sl["z"]], dtype=float)
+        return C, T, np.asarray(x[sl["z"]], dtype=float) * self.design_scale
 
     def encode(self, free: np.ndarray, T: float, z: Any = None, u: Any = None) -> np.ndarray:
         """x from free control points (n_free, n), T, design values and epigraph values."""
         parts = [np.asarray(free, dtype=float).T.reshape(-1)]
         if self.free_T:
             parts.append(np.array([T], dtype=float))
-        parts.append(np.zeros(self.n_z) if z is None else np.asarray(z, dtype=float))
+        parts.append(np.zeros(self.n_z) if z is None
+                     else np.asarray(z, dtype=float) / self.design_scale)
         parts.append(np.zeros(self.n_u) if u is None else np.asarray(u, dtype=float))
         return np.concatenate(parts)
 
@@ -447,7 +450,10 @@ def build(
     peak_criteria = [c for c in criteria if type(c).peak is not Criterion.peak]
     n_u = len(peak_criteria)
     y = ca.SX.sym("y", n_z + n_u)
-    z, u = y[:n_z], y[n_z:]
+    # Design variables enter the NLP divided by their nominal size (IPOPT scales f and g
+    # but not x; a stiffness of 1e4 N/m beside angles of 1 rad would stall it).
+    design_scale = np.array([d.nominal for d in problem.design], dtype=float)
+    z, u = (y[:n_z] * ca.DM(design_scale) if n_z else y[:0]), y[n_z:]
     call = {"q": q, "qd": qd, "qdd": qdd}
     if "p" in sizes:
         call["p"] = p_model
@@ -566,8 +572,9 @@ def build(
         ubg_parts.append(np.zeros(e * N))
     g_tail_parts = []
     for dcon in problem.design_constraints():
-        dvals: dict[str, Any] = {nm: y_x[i] for i, nm in enumerate(names_z)}
-        dvals["z"] = y_x[:n_z]
+        z_x = y_x[:n_z] * ca.DM(design_scale) if n_z else y_x[:0]
+        dvals: dict[str, Any] = {nm: z_x[i] for i, nm in enumerate(names_z)}
+        dvals["z"] = z_x
         dvals["p"] = P[:n_p]
         dvals["T"] = T
         dexpr: Any = ca.vec(dcon.expression(dvals))
@@ -632,7 +639,7 @@ def build(
         peak_rows=tuple(peak_rows), peak_weights=np.array([c.weight for c in peak_criteria]),
         criteria=criteria, build_time_s=0.0, ipopt_options=ipopt, expand=mode == "expand",
         jit=jit, fixed=fixed, baked=p_baked, mode=mode, derivative_options=derivative_options,
-        _probes=probes,
+        _probes=probes, design_scale=design_scale,
     )
     compiled.build_time_s = time.perf_counter() - t_start
     return compiled

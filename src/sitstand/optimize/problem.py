@@ -83,12 +83,23 @@ class DesignVariable:
         name: also the signal name under which criteria and constraints see it.
         lower, upper: bounds (finite, for the random starts).
         initial: default start (default: the midpoint).
+        scale: nominal size; the NLP variable is ``value / scale`` (default: the larger
+            of |lower| and |upper|), so that a stiffness in N/m and a position in m
+            are equally well conditioned.
     """
 
     name: str
     lower: float
     upper: float
     initial: float | None = None
+    scale: float | None = None
+
+    @property
+    def nominal(self) -> float:
+        if self.scale is not None:
+            return float(self.scale)
+        size = max(abs(self.lower), abs(self.upper))
+        return float(size) if size > 0 else 1.0
 
     @property
     def start(self) -> float:
@@ -100,6 +111,8 @@ class DesignVariable:
                 f"design.{self.name}: bounds must be finite with lower <= upper, got "
                 f"[{self.lower}, {self.upper}]"
             )
+        if self.scale is not None and not (np.isfinite(self.scale) and self.scale > 0):
+            raise InputError(f"design.{self.name}: scale must be > 0, got {self.scale}")
         if not (self.lower <= self.start <= self.upper):
             raise InputError(
                 f"design.{self.name}: initial {self.start} outside [{self.lower}, {self.upper}]"
