@@ -266,6 +266,15 @@ def test_jit_build_is_cached_and_solves_the_same(tmp_path, monkeypatch, bounded)
     assert runs.successes == 4 and len(runs.optima) == 1
 
 
+def test_resampled_signals_match_the_core_inverse_dynamics(bounded) -> None:
+    compiled, result = bounded
+    dense = compiled.resample(result, samples=777)
+    inverse = InverseDynamics.build(human_chain(three_link_body(Subject())), jit=False)
+    tau, _, _ = inverse(dense["q"], dense["qd"], dense["qdd"])
+    assert np.allclose(dense["signals"]["tau"], tau, atol=1e-9)
+    assert np.allclose(dense["q"], result.trajectory.value(dense["t"]), atol=1e-12)
+
+
 def test_mx_mode_agrees(bounded) -> None:
     _, reference = bounded
     result = build(study_problem(bounded=True), mode="mx").solve()

@@ -20,6 +20,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 
 import casadi as ca
@@ -65,6 +66,15 @@ def compile_functions(functions: list[ca.Function], stem: str = "sitstand") -> l
     cc = compiler()
     if cc is None:
         return functions
+    try:
+        return _compile(functions, stem, cc)
+    except (OSError, RuntimeError) as error:  # no writable cache, a compiler failure
+        warnings.warn(f"JIT compilation skipped ({error}); using CasADi's virtual machine",
+                      RuntimeWarning, stacklevel=2)
+        return functions
+
+
+def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Function]:
     used = flags()
     directory = cache_dir()
     libraries: list[Path] = []

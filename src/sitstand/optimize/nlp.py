@@ -329,6 +329,17 @@ class CompiledProblem:
         return {"t": s * T, "q": Q, "qd": Qd, "qdd": Qdd, "qddd": Qddd, "signals": signals,
                 "L": L.T, "G": G.T, "E": E.T, "T": T, "C": C}
 
+    def resample(self, result: Any, samples: int = 1001, parameters: Any = None) -> dict[str, Any]:
+        """A solution's trajectory and every signal on ``samples`` uniform times.
+
+        Returns:
+            dict with ``t`` (samples,), ``q``/``qd``/``qdd`` (samples, n) and ``signals``
+            (name -> (samples, k)).
+        """
+        P = self.arguments(parameters)["p"]
+        out = self.evaluate(np.asarray(result.x, dtype=float), P, np.linspace(0.0, 1.0, samples))
+        return {k: out[k] for k in ("t", "q", "qd", "qdd", "signals")}
+
     def objective(self, x: np.ndarray, P: np.ndarray) -> float:
         """The NLP objective f(x; P)."""
         return float(self.nlp_function(x, P)[0])
