@@ -296,3 +296,15 @@ def test_duration_dependent_control_point_limit_is_enforced() -> None:
     # IPOPT relaxes bounds by 1e-8 (relative): the reported violation says so.
     assert result.control_points[1, 2] >= lower[2] - 1e-7
     assert result.constraint_violation <= 1e-7
+
+
+def test_multistart_reports_distinct_optima_best_first() -> None:
+    """Total work (a smoothed |τ q̇|) has several local optima from random starts."""
+    compiled = build(study_problem(bounded=True, criteria={"total_work": 1.0}))
+    runs = multistart(compiled, starts=6, seed=0, processes=2)
+    objectives = [o.result.objective for o in runs.optima]
+    assert objectives == sorted(objectives)
+    assert sum(o.count for o in runs.optima) == runs.successes
+    assert runs.best is runs.optima[0].result
+    assert runs.best.objective == min(r.objective for r in runs.results if r.success)
+    assert len(runs.optima) >= 2
