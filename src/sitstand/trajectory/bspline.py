@@ -28,6 +28,7 @@ conservative).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -127,6 +128,12 @@ def _ders_basis(knots: np.ndarray, span: int, u: float, nd: int) -> np.ndarray:
     return ders
 
 
+@lru_cache(maxsize=64)
+def _greville(segments: int) -> np.ndarray:
+    t = clamped_uniform_knots(segments)
+    return np.array([t[j + 1 : j + 1 + DEGREE].mean() for j in range(segments + DEGREE)])
+
+
 @dataclass(frozen=True)
 class ClampedCubicBSpline:
     """The basis of a clamped cubic B-spline with ``segments`` uniform spans on s ∈ [0, 1].
@@ -175,8 +182,7 @@ class ClampedCubicBSpline:
 
         Control points at ``f(greville)`` reproduce any linear ``f`` exactly.
         """
-        t = self.knots
-        return np.array([t[j + 1 : j + 1 + DEGREE].mean() for j in range(self.num_control_points)])
+        return _greville(self.segments).copy()
 
     def jerk_per_segment(self) -> np.ndarray:
         """``d³B/ds³`` on each span (constant there), shape (m, m + 3)."""
