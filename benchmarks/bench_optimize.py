@@ -73,6 +73,23 @@ def run() -> list[tuple[str, float, str]]:
     rows.append(("solve, CasADi's own derivatives (expand), no JIT, median",
                  float(np.median(_solves(expanded, 10))) * 1e3, "ms"))
 
+    # With constraints switched on (knee torque limit active, vertical GRF, CoM window).
+    from sitstand.optimize import constraints as K
+
+    switched_on = [
+        K.torque_limits(lower=[None, -200, None], upper=[None, 200, None]),
+        K.nonnegative("grf", 1), K.window("com", 0, -0.05, 0.20),
+    ]
+    for stride in (1, 4):
+        constrained = build(study_problem(bounded=True, constraints=switched_on,
+                                          constraint_stride=stride), jit=True)
+        last = constrained.solve()
+        where = "every sample" if stride == 1 else f"every {stride}th sample"
+        rows.append((f"solve, |knee| <= 200 N m, GRF_y >= 0, CoM window at {where}, median",
+                     float(np.median(_solves(constrained, 10))) * 1e3, "ms"))
+        rows.append(("  iterations (all re-solves), dense violation",
+                     float(last.iterations), f"it, {last.violation_dense:.1e}"))
+
     # A new subject without rebuilding, warm-started from the previous optimum.
     _, heavy = human_signals(Subject(mass_kg=95.0, height_m=1.85))
     warm = _solves(fast, 30, parameters=heavy, initial=result, warm_start=True)

@@ -198,7 +198,12 @@ def fixed_constrained_problem() -> Problem:
     )
 
 
-@pytest.mark.parametrize("make", [rich_problem, fixed_constrained_problem])
+def strided_problem() -> Problem:
+    """Constraints at every 3rd sample only; free T keeps the general chain rule."""
+    return replace(rich_problem(), constraint_stride=3)
+
+
+@pytest.mark.parametrize("make", [rich_problem, fixed_constrained_problem, strided_problem])
 def test_structured_derivatives_equal_casadis_own(make) -> None:
     problem = make()
     structured, expanded = build(problem, mode="structured"), build(problem, mode="expand")
@@ -308,3 +313,17 @@ def test_multistart_reports_distinct_optima_best_first() -> None:
     assert runs.best is runs.optima[0].result
     assert runs.best.objective == min(r.objective for r in runs.results if r.success)
     assert len(runs.optima) >= 2
+
+
+def test_strided_constraints_still_hold_densely() -> None:
+    constraints = [K.torque_limits(lower=[None, -200, None], upper=[None, 200, None]),
+                   K.nonnegative("grf", 1), K.window("com", 0, -0.05, 0.20)]
+    every = build(study_problem(bounded=True, constraints=constraints)).solve()
+    strided_compiled = build(study_problem(bounded=True, constraints=constraints,
+                                           constraint_stride=4))
+    assert strided_compiled.constraint_values(every.x, strided_compiled.arguments()["p"]).size \
+        == 3 * 26  # samples 0, 4, …, 96 and 99
+    strided = strided_compiled.solve()
+    assert strided.success, strided.message
+    assert strided.violation_dense <= 1e-6
+    assert strided.objective == pytest.approx(every.objective, rel=1e-3)

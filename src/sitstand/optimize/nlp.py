@@ -35,7 +35,7 @@ import numpy as np
 from sitstand.errors import InputError
 from sitstand.optimize.criteria import Criterion
 from sitstand.optimize.jit import compile_functions
-from sitstand.optimize.problem import Problem, fixed_mask, sample_points
+from sitstand.optimize.problem import Problem, constraint_samples, fixed_mask, sample_points
 from sitstand.optimize.signals import SampleSignals, check_signals_function
 from sitstand.optimize.structured import (
     assembly,
@@ -114,6 +114,7 @@ class CompiledProblem:
     jit: bool
     fixed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     mode: str = "structured"
+    r_rows: int = 0
     design_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
     derivative_options: dict[str, Any] = field(default_factory=dict, repr=False)
     baked: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -137,7 +138,8 @@ class CompiledProblem:
 
     @property
     def n_per_sample(self) -> int:
-        return int(np.sum(self.rows.kind == 1)) // max(len(self.s), 1)
+        """Signal-constraint rows per constrained sample (r)."""
+        return self.r_rows
 
     def x_slices(self) -> dict[str, slice]:
         k = self.n_free * self.n
@@ -564,12 +566,14 @@ def build(
                 row_kind.append(np.array([0]))
         lbg_parts.append(np.full(len(dep) * n, -np.inf))
         ubg_parts.append(np.full(len(dep) * n, np.inf))
+    chosen = constraint_samples(problem, N)
+    Nc = len(chosen)
     if r:
-        row_label.append(np.tile(np.array(per_sample_label), N))
-        row_sample.append(np.repeat(np.arange(N), r))
-        row_kind.append(np.ones(r * N, dtype=int))
-        lbg_parts.append(np.tile(np.concatenate(lo_rows), N))
-        ubg_parts.append(np.tile(np.concatenate(hi_rows), N))
+        row_label.append(np.tile(np.array(per_sample_label), Nc))
+        row_sample.append(np.repeat(chosen, r))
+        row_kind.append(np.ones(r * Nc, dtype=int))
+        lbg_parts.append(np.tile(np.concatenate(lo_rows), Nc))
+        ubg_parts.append(np.tile(np.concatenate(hi_rows), Nc))
     e = E.numel()
     if e:
         peak_labels = []
@@ -615,7 +619,7 @@ def build(
         xi = ca.vertcat(ca.vec(C), T if free_T else sym(0, 1), y_x)
         nlp_function, grad_f, jac_g, hess_l = structured_functions(
             local, per_sample, asm, X, P, xi, n_p, T if not free_T else sym(1.0), s_pts,
-            w_pts, r, e, f_global, g_head, g_tail,
+            w_pts, r, e, f_global, g_head, g_tail, chosen,
         )
         derivative_options = {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_l}
     else:
@@ -630,7 +634,7 @@ def build(
         f: Any = f_global
         if integrands:
             f = f + T * ca.dot(ca.DM(weights), ca.mtimes(Lm, ca.DM(w_pts)))
-        g = ca.vertcat(g_head, ca.vec(Gm), ca.vec(Em), g_tail)
+        g = ca.vertcat(g_head, ca.vec(Gm[:, chosen.tolist()]), ca.vec(Em), g_tail)
         nlp_function = ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"])
 
     def cat(parts: list[np.ndarray], dtype: Any = float) -> np.ndarray:
@@ -650,7 +654,7 @@ def build(
         peak_rows=tuple(peak_rows), peak_weights=np.array([c.weight for c in peak_criteria]),
         criteria=criteria, build_time_s=0.0, ipopt_options=ipopt, expand=mode == "expand",
         jit=jit, fixed=fixed, baked=p_baked, mode=mode, derivative_options=derivative_options,
-        _probes=probes, design_scale=design_scale,
+        _probes=probes, design_scale=design_scale, r_rows=r,
     )
     compiled.build_time_s = time.perf_counter() - t_start
     return compiled

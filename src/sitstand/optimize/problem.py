@@ -149,6 +149,10 @@ class Problem:
             ``"gauss"`` (N / m Gauss–Legendre points on each span; N a multiple of m).
         dense_factor: the dense re-check uses ``dense_factor·(N − 1) + 1`` uniform samples.
         tolerance: largest constraint violation accepted on the dense re-check.
+        constraint_stride: impose the signal constraints at every k-th sample only (and
+            at the last): fewer rows make IPOPT's linear algebra cheaper (its cost grows
+            with the rows); the dense re-check and its back-off still guarantee the
+            constraints between the samples.
     """
 
     signals: ca.Function
@@ -167,6 +171,7 @@ class Problem:
     quadrature: str = "trapezoid"
     dense_factor: int = 10
     tolerance: float = 1e-6
+    constraint_stride: int = 1
 
     @property
     def n(self) -> int:
@@ -218,6 +223,9 @@ class Problem:
             )
         if self.dense_factor < 1:
             raise InputError("dense_factor: must be >= 1")
+        stride = self.constraint_stride
+        if not (isinstance(stride, (int, np.integer)) and stride >= 1):
+            raise InputError(f"constraint_stride: must be an integer >= 1, got {stride}")
         self.duration.check()
         names = [d.name for d in self.design]
         if len(set(names)) != len(names):
@@ -248,6 +256,14 @@ def fixed_mask(problem: Problem, n_p: int) -> np.ndarray:
     if mask.any() and problem.parameters is None:
         raise InputError("fixed_parameters: needs the problem's parameters (their values)")
     return mask
+
+
+def constraint_samples(problem: Problem, count: int) -> np.ndarray:
+    """Indices of the samples where signal constraints are imposed (every k-th, and the last)."""
+    chosen = np.arange(0, count, problem.constraint_stride)
+    if chosen[-1] != count - 1:
+        chosen = np.append(chosen, count - 1)
+    return chosen
 
 
 def sample_points(problem: Problem) -> tuple[np.ndarray, np.ndarray]:

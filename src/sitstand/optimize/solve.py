@@ -217,8 +217,9 @@ def solve(
     while True:
         lbg_k, ubg_k = lbg.copy(), ubg.copy()
         if r:
-            lbg_k[per_sample] += np.tile(margin_lo, len(compiled.s))
-            ubg_k[per_sample] -= np.tile(margin_hi, len(compiled.s))
+            count = int(per_sample.sum()) // r
+            lbg_k[per_sample] += np.tile(margin_lo, count)
+            ubg_k[per_sample] -= np.tile(margin_hi, count)
         call: dict[str, Any] = {"x0": x, "p": args["p"], "lbx": args["lbx"], "ubx": args["ubx"],
                                 "lbg": lbg_k, "ubg": ubg_k}
         solver = compiled.solver

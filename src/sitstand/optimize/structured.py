@@ -211,7 +211,7 @@ def _summing_matrix(nrow: int, ncol: int, rows: np.ndarray, cols: np.ndarray) ->
 
 
 def jacobian_sparsity(
-    targets: np.ndarray, n_target: int, r: int, e: int
+    targets: np.ndarray, n_target: int, r: int, e: int, chosen: np.ndarray | None = None
 ) -> tuple[ca.Sparsity, np.ndarray, ca.Sparsity, np.ndarray]:
     """Sparsity of ∂G/∂target (r·N × n_target) and ∂E/∂target, and their nonzeros' sources.
 
@@ -220,20 +220,21 @@ def jacobian_sparsity(
     global Jacobians.
     """
     n_u, N = targets.shape
+    chosen = np.arange(N) if chosen is None else chosen
     out: list[Any] = []
-    for lo, size in ((0, r), (r, e)):
+    for lo, size, samples in ((0, r, chosen), (r, e, np.arange(N))):
         rows, cols, src = [], [], []
-        for i in range(N):
+        for position, i in enumerate(samples):
             for a in range(n_u):
                 if targets[a, i] < 0:
                     continue
                 for c in range(size):
-                    rows.append(i * size + c)
+                    rows.append(position * size + c)
                     cols.append(int(targets[a, i]))
                     src.append((lo + c) + (r + e) * (a + n_u * i))
         rows_a, cols_a, src_a = np.array(rows, int), np.array(cols, int), np.array(src, int)
         order = np.lexsort((rows_a, cols_a))
-        sp = ca.Sparsity.triplet(size * N, n_target, rows_a[order].tolist(),
+        sp = ca.Sparsity.triplet(size * len(samples), n_target, rows_a[order].tolist(),
                                  cols_a[order].tolist())
         out += [sp, src_a[order]]
     return out[0], out[1], out[2], out[3]  # type: ignore[return-value]
@@ -278,6 +279,7 @@ def structured_functions(
     f_global: Any,
     g_head: Any,
     g_tail: Any,
+    chosen: np.ndarray | None = None,
 ) -> tuple[ca.Function, ca.Function, ca.Function, ca.Function]:
     """The NLP's f/g, ∇f, ∂g/∂x and the Lagrangian's Hessian for IPOPT (MX functions).
 
@@ -291,6 +293,7 @@ def structured_functions(
         r, e: per-sample signal-constraint and epigraph rows.
         f_global: objective terms outside the samples (MX of X, P).
         g_head, g_tail: constraint rows before / after the per-sample ones (MX).
+        chosen: the samples whose signal-constraint rows enter g (default: all).
 
     Returns:
         ``nlp(x, p) -> (f, g)``, ``grad_f(x, p) -> (f, grad_f_x)``,
@@ -302,13 +305,15 @@ def structured_functions(
     grad_maps = {size: compiled[2 + 2 * k] for k, size in enumerate(sizes)}
     hess_maps = {size: compiled[3 + 2 * k] for k, size in enumerate(sizes)}
     N = len(s_pts)
+    chosen = np.arange(N) if chosen is None else np.asarray(chosen, dtype=int)
+    Nc = len(chosen)
     n_u = functions.n_u
     U = ca.reshape(xi[asm.idx.reshape(-1, order="F").tolist()], n_u, N)
     Bm, Sm, Wm = ca.DM(functions.b), ca.DM(s_pts).T, ca.DM(w_pts).T
     pp = P[:n_p]
     phi, GE = value_m(U, Bm, Sm, Wm, pp, T_fixed)
     f = ca.sum2(phi) + f_global
-    G, E = ca.vec(GE[:r, :]), ca.vec(GE[r:, :])
+    G, E = ca.vec(GE[:r, chosen.tolist()]), ca.vec(GE[r:, :])
     g = ca.vertcat(g_head, G, E, g_tail)
     D = None if asm.selection else ca.jacobian(xi, X)
 
@@ -331,7 +336,7 @@ def structured_functions(
         nz = ca.vec(jac_m(U, Bm, Sm, Wm, pp, T_fixed))
         targets = asm.sample_target if asm.selection else asm.idx
         n_t = asm.n_target if asm.selection else asm.n_xi
-        spG, srcG, spE, srcE = jacobian_sparsity(targets, n_t, r, e)
+        spG, srcG, spE, srcE = jacobian_sparsity(targets, n_t, r, e, chosen)
         for sp, src, rows in ((spG, srcG, r), (spE, srcE, e)):
             if rows:
                 J = ca.MX(sp, nz[src.tolist()]) if src.size else ca.MX(sp)
@@ -342,8 +347,11 @@ def structured_functions(
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", g.numel())
     n_head = g_head.numel()
-    lam_G = ca.reshape(lam_g[n_head : n_head + r * N], r, N)
-    lam_E = ca.reshape(lam_g[n_head + r * N : n_head + (r + e) * N], e, N)
+    lam_G = ca.reshape(lam_g[n_head : n_head + r * Nc], r, Nc)
+    if Nc != N:  # multipliers of the constrained samples, zero elsewhere
+        spread = ca.DM(ca.Sparsity.triplet(Nc, N, list(range(Nc)), chosen.tolist()), 1.0)
+        lam_G = ca.mtimes(lam_G, spread)
+    lam_E = ca.reshape(lam_g[n_head + r * Nc : n_head + r * Nc + e * N], e, N)
     lam_s = ca.vertcat(lam_G, lam_E) if r + e else ca.MX(0, N)
     grad_l, hessians = [], []
     for gr in asm.groups:
@@ -355,7 +363,7 @@ def structured_functions(
     n_t = asm.n_target
     H_target = ca.reshape(ca.mtimes(asm.K_hess, ca.vec(ca.horzcat(*hessians))), n_t, n_t)
     lam_head = lam_g[:n_head]
-    lam_tail = lam_g[n_head + (r + e) * N :]
+    lam_tail = lam_g[n_head + r * Nc + e * N :]
     lag_global = lam_f * f_global + ca.dot(lam_head, g_head) + ca.dot(lam_tail, g_tail)
     H_global = ca.hessian(lag_global, X)[0]
     if D is None:
