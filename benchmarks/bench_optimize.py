@@ -84,8 +84,8 @@ def run() -> list[tuple[str, float, str]]:
         constrained = build(study_problem(bounded=True, constraints=switched_on,
                                           constraint_stride=stride), jit=True)
         last = constrained.solve()
-        where = "every sample" if stride == 1 else f"every {stride}th sample"
-        rows.append((f"solve, |knee| <= 200 N m, GRF_y >= 0, CoM window at {where}, median",
+        where = "each sample" if stride == 1 else f"every {stride}th sample"
+        rows.append((f"solve, knee/GRF/CoM constraints at {where}, median",
                      float(np.median(_solves(constrained, 10))) * 1e3, "ms"))
         rows.append(("  iterations (all re-solves), dense violation",
                      float(last.iterations), f"it, {last.violation_dense:.1e}"))
