@@ -296,6 +296,10 @@ class SplineParametrisation:
 
     # --- accessors in the manner of Drake's KinematicTrajectoryOptimization -------------
 
+    def basis(self) -> ClampedCubicBSpline:
+        """The B-spline basis (on the normalised time s = t / T)."""
+        return self.spline
+
     def num_positions(self) -> int:
         return self.n
 
