@@ -1,0 +1,290 @@
+"""Wiring a scenario's mechanism into the optimiser: the per-sample signals function.
+
+The optimiser (:mod:`sitstand.optimize`) knows nothing of humans or devices; it takes a
+CasADi function of the trajectory's coordinates — here always the human's three angles
+θ = (θ1 ankle, θ2 knee, θ3 hip) — to named signals. This module builds that function.
+
+**Unaided** (the open 3R chain, thesis Table 3.1): Newton–Euler on the chain.
+
+**Aided** (the six-bar of Table 4.1): the human pose fixes the device's length d5 and
+shoulder angle θ4 in closed form (the tip is pinned to its ground point), and their rates
+follow by exact differentiation of that closed form. The loop is cut open at the tip and
+the tip's ground force λ is found from the joints whose generalised force is *known*
+(method (c) of the study, :func:`sitstand.dynamics.constrained.cut_open_newton_euler`):
+
+* device as an actuator (``push`` / ``free``; actuated knee, hip, device): the passive
+  ankle and shoulder carry no torque → a 2×2 system in λ, singular when the ankle, the
+  shoulder and the tip line up (Type II; ``det`` below);
+* device as a spring (``spring``; actuated ankle, knee, hip): the shoulder carries no
+  torque and the device joint carries the spring's push ``k (L0 − d5)`` → a 2×2 system
+  that is singular only at d5 = 0.
+
+The human's design variables of a co-design (spring stiffness, free length, the tip's
+ground point) enter through the input ``z``; the subject's and device's numbers through
+``p`` (NLP parameters: a new subject re-solves without rebuilding).
+
+Signals (column vectors):
+
+``tau``            torques of ``effort_joints`` (the criterion's signal), N·m
+``tau_human``      generalised forces at ankle, knee, hip (0 where passive), N·m
+``grf``            ground force on the feet (x, y), N (ankle reaction + feet weight)
+``ground_moment``  ground moment on the feet about the ankle, N·m (CoP = this / grf_y)
+``com``            centre of mass of the links (x, y), m
+and, with the device:
+``device_force``   push along the device (its prismatic joint's generalised force), N
+``tip``            ground force on the device's tip (x, y), N
+``device_length``  d5, shoulder to tip, m
+``det``            the determinant of the λ system (Type II measure: 0 at a singularity)
+``q_full``, ``qd_full``, ``qdd_full``  all five joint variables and rates (rad, m)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from sitstand.body.human import ThreeLinkBody, human_chain, three_link_body
+from sitstand.dynamics.constrained import cut_open_newton_euler
+from sitstand.dynamics.newton_euler import rnea
+from sitstand.mechanism.chain import parameter_vector, symbolic_copy
+from sitstand.mechanism.human_device import DeviceParts, human_device_loop
+from sitstand.mechanism.kinematics import centre_of_mass
+from sitstand.mechanism.loop import ClosedChain, closed_parameter_vector, symbolic_closed_copy
+from sitstand.mechanism.loop_solve import closed_form_expression
+from sitstand.optimize import (
+    DesignVariable,
+    friction_cone,
+    signal_bound,
+    torque_limits,
+    window,
+)
+from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
+
+DEVICE_JOINTS = ("shoulder", "device")
+
+
+@dataclass(frozen=True)
+class ScenarioModel:
+    """What the optimiser needs from a scenario, and what post-processing needs back.
+
+    Attributes:
+        signals: per-sample CasADi function (q, qd, qdd, p[, z]) -> named signals.
+        parameters: values of ``p`` for this scenario's subject and device.
+        fixed: mask of ``p`` entries that are structural (exact zeros of a planar chain).
+        design: co-design variables (input ``z``), possibly empty.
+        constraints: the scenario's signal constraints.
+        body: the subject's lumped segments.
+        closed: the six-bar (None without the device).
+        actuated: the actuated joints.
+    """
+
+    signals: ca.Function
+    parameters: np.ndarray
+    fixed: np.ndarray
+    design: tuple[DesignVariable, ...]
+    constraints: tuple[Any, ...]
+    body: ThreeLinkBody
+    closed: ClosedChain | None
+    actuated: tuple[str, ...]
+
+
+def device_parts(scenario: Scenario) -> DeviceParts:
+    assert scenario.device is not None
+    return DeviceParts(
+        sleeve_mass_kg=scenario.device.sleeve_mass_kg, rod_mass_kg=scenario.device.rod_mass_kg
+    )
+
+
+def scenario_model(scenario: Scenario) -> ScenarioModel:
+    """Build the signals function, parameters and constraints of a scenario."""
+    body = three_link_body(scenario.subject)
+    if scenario.model == "human":
+        signals, values = _unaided_signals(scenario, body)
+        closed = None
+        design: tuple[DesignVariable, ...] = ()
+    else:
+        signals, values, closed, design = _aided_signals(scenario, body)
+    constraints = _constraints(scenario, closed)
+    return ScenarioModel(
+        signals=signals,
+        parameters=values,
+        fixed=values == 0.0,
+        design=design,
+        constraints=tuple(constraints),
+        body=body,
+        closed=closed,
+        actuated=scenario.actuated,
+    )
+
+
+def parameters_for(scenario: Scenario) -> np.ndarray:
+    """The ``p`` values of a scenario (another subject of the same structure)."""
+    body = three_link_body(scenario.subject)
+    if scenario.model == "human":
+        return np.concatenate([parameter_vector(human_chain(body)), [body.feet_mass_kg]])
+    closed = _closed_chain(scenario, body)
+    return np.concatenate([closed_parameter_vector(closed), [body.feet_mass_kg]])
+
+
+def _unaided_signals(scenario: Scenario, body: ThreeLinkBody) -> tuple[ca.Function, np.ndarray]:
+    chain = human_chain(body)
+    chain_sym, p_chain = symbolic_copy(chain)
+    feet_mass = ca.SX.sym("feet_mass")
+    q, qd, qdd = (ca.SX.sym(k, 3) for k in ("q", "qd", "qdd"))
+    result = rnea(chain_sym, q, qd, qdd)
+    g = ca.vertcat(*[chain_sym.gravity[k] for k in range(3)])
+    grf = result.forces[0][:2] - feet_mass * g[:2]
+    effort = [HUMAN_JOINTS.index(j) for j in scenario.effort_joints]
+    tau_human = result.tau * ca.DM([1.0 if j in scenario.actuated else 0.0 for j in HUMAN_JOINTS])
+    function = ca.Function(
+        "unaided_signals",
+        [q, qd, qdd, ca.vertcat(p_chain, feet_mass)],
+        [
+            result.tau[effort],
+            tau_human,
+            grf,
+            result.moments[0][2],
+            centre_of_mass(chain_sym, q)[:2],
+        ],
+        ["q", "qd", "qdd", "p"],
+        ["tau", "tau_human", "grf", "ground_moment", "com"],
+    )
+    values = np.concatenate([parameter_vector(chain), [body.feet_mass_kg]])
+    return function, values
+
+
+def _closed_chain(scenario: Scenario, body: ThreeLinkBody) -> ClosedChain:
+    device = scenario.device
+    assert device is not None
+    if device.force == "spring":
+        active = tuple(j for j in scenario.actuated if j != "device")
+    else:
+        active = scenario.actuated
+    return human_device_loop(
+        body, device.ground_x_m, device_parts(scenario), active=active, redundant=False
+    )
+
+
+def _aided_signals(
+    scenario: Scenario, body: ThreeLinkBody
+) -> tuple[ca.Function, np.ndarray, ClosedChain, tuple[DesignVariable, ...]]:
+    device = scenario.device
+    assert device is not None
+    closed = _closed_chain(scenario, body)
+    closed_sym, p_closed = symbolic_closed_copy(closed)
+    feet_mass = ca.SX.sym("feet_mass")
+
+    design: list[DesignVariable] = []
+    z_parts: list[Any] = []
+    if device.force == "spring":
+        stiffness = ca.SX.sym("stiffness")
+        free_length = ca.SX.sym("free_length")
+        lo, hi = device.stiffness_range_N_m
+        design.append(DesignVariable("stiffness_N_m", lo, hi, initial=0.25 * (lo + hi)))
+        lo, hi = device.free_length_range_m
+        design.append(DesignVariable("free_length_m", lo, hi))
+        z_parts += [stiffness, free_length]
+    if device.ground_x_range_m is not None:
+        ground_x = ca.SX.sym("ground_x")
+        lo, hi = device.ground_x_range_m
+        design.append(DesignVariable("ground_x_m", lo, hi, initial=device.ground_x_m))
+        z_parts.append(ground_x)
+        loop = closed_sym.loops[0]
+        moved = replace(loop, ground=ca.vertcat(ground_x, loop.ground[1], loop.ground[2]))
+        closed_sym = replace(closed_sym, loops=(moved,))
+
+    th, thd, thdd = (ca.SX.sym(k, 3) for k in ("q", "qd", "qdd"))
+    q = closed_form_expression(closed_sym, th).q
+    qd = ca.jtimes(q, th, thd)
+    qdd = ca.jtimes(q, th, thdd) + ca.jtimes(qd, th, thd)
+    length = q[4]
+    if device.force == "spring":
+        push = stiffness * (free_length - length)
+        applied = ca.vertcat(0, 0, 0, 0, push)
+    else:
+        applied = ca.SX.zeros(5)
+    terms, ne = cut_open_newton_euler(closed_sym, q, qd, qdd, applied)
+    names = closed.chain.joint_names
+    tau_all = ne.tau - applied  # every joint's actuator force (0 where passive)
+    device_force = ne.tau[4] if device.force != "spring" else push
+    g = ca.vertcat(*[closed_sym.chain.gravity[k] for k in range(3)])
+    grf = ne.forces[0][:2] - feet_mass * g[:2]
+    effort = [names.index(j) for j in scenario.effort_joints]
+    human_mask = ca.DM([1.0 if j in closed.active else 0.0 for j in HUMAN_JOINTS])
+    # Centre of mass of the human's three links (the device's parts are light and are
+    # not part of "the body" whose window the study bounded).
+    com = centre_of_mass(closed_sym.chain, q, links=list(HUMAN_JOINTS))[:2]
+    inputs = [th, thd, thdd, ca.vertcat(p_closed, feet_mass)]
+    input_names = ["q", "qd", "qdd", "p"]
+    if z_parts:
+        inputs.append(ca.vertcat(*z_parts))
+        input_names.append("z")
+    function = ca.Function(
+        "aided_signals",
+        inputs,
+        [
+            tau_all[effort],
+            tau_all[:3] * human_mask,
+            grf,
+            ne.moments[0][2],
+            com,
+            device_force,
+            terms.lam[:2],
+            length,
+            terms.det,
+            q,
+            qd,
+            qdd,
+        ],
+        input_names,
+        [
+            "tau",
+            "tau_human",
+            "grf",
+            "ground_moment",
+            "com",
+            "device_force",
+            "tip",
+            "device_length",
+            "det",
+            "q_full",
+            "qd_full",
+            "qdd_full",
+        ],
+    )
+    values = np.concatenate([closed_parameter_vector(closed), [body.feet_mass_kg]])
+    return function, values, closed, tuple(design)
+
+
+def _constraints(scenario: Scenario, closed: ClosedChain | None) -> list[Any]:
+    out: list[Any] = []
+    if scenario.limits.torque_max:
+        caps = [scenario.limits.torque_max.get(j) for j in HUMAN_JOINTS]
+        out += torque_limits(
+            lower=[None if c is None else -c for c in caps],
+            upper=caps,
+            signal="tau_human",
+            names=HUMAN_JOINTS,
+        )
+    if scenario.feet_grf_y_min_N is not None:
+        out += signal_bound("grf", 1, lower=scenario.feet_grf_y_min_N, label="feet vertical GRF")
+    if scenario.com_x_window_m is not None:
+        lo, hi = scenario.com_x_window_m
+        out += window("com", 0, lo, hi, label="horizontal centre of mass")
+    device = scenario.device
+    if device is not None and closed is not None:
+        lo, hi = closed.limits["device"]
+        out += window("device_length", 0, lo, hi, label="device stroke")
+        if device.force in ("push", "spring"):
+            out += signal_bound(
+                "device_force",
+                0,
+                lower=0.0,
+                upper=device.force_max_N,
+                label="device push (compression only)",
+            )
+            out += friction_cone("tip", 0, 1, device.friction_mu, label="device tip friction cone")
+    return out

@@ -1,0 +1,280 @@
+"""Predicting a rise: build the problem once, solve from several starts, report.
+
+``prepare(scenario)`` builds the optimisation problem (once per structure);
+``Predictor.predict(scenario)`` solves it for that scenario's numbers (a new subject of
+the same structure re-solves without rebuilding) and returns a :class:`Prediction`: the
+solver's outcome, every time series of the solution (``trajectory``, units in the
+names), and the summary metrics (``summary``, the keys other programs read).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sitstand import __version__
+from sitstand.optimize import (
+    BoundaryConditions,
+    CompiledProblem,
+    Duration,
+    Problem,
+    SolveResult,
+    build,
+    criterion,
+    multistart,
+)
+from sitstand.scenarios.model import ScenarioModel, parameters_for, scenario_model
+from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
+
+GRAVITY = 9.81
+DENSE_SAMPLES = 201
+"""Samples of the reported trajectory (uniform in time, both ends included)."""
+
+
+@dataclass
+class Predictor:
+    """A scenario's problem, built once; re-solved for other subjects of the same shape."""
+
+    scenario: Scenario
+    model: ScenarioModel
+    compiled: CompiledProblem
+    build_time_s: float
+
+    def predict(
+        self, scenario: Scenario | None = None, starts: int | None = None, processes: int = 2
+    ) -> Prediction:
+        """Solve for ``scenario`` (default: the one built for) from its seeded starts."""
+        sc = scenario or self.scenario
+        parameters = parameters_for(sc)
+        n_starts = sc.starts if starts is None else starts
+        start = time.perf_counter()
+        first = self.compiled.solve(parameters=parameters, boundary=_boundary(sc))
+        results = [first]
+        if n_starts > 1:
+            runs = multistart(
+                self.compiled,
+                starts=n_starts - 1,
+                seed=sc.seed,
+                processes=processes,
+                parameters=parameters,
+                boundary=_boundary(sc),
+            )
+            results += runs.results
+        best = _best(results)
+        wall = time.perf_counter() - start
+        dense = self.compiled.resample(best, samples=DENSE_SAMPLES, parameters=parameters)
+        trajectory = _trajectory(sc, self.model, dense)
+        summary = _summary(sc, self.model, best, results, trajectory, self.build_time_s, wall)
+        return Prediction(sc, best, results, trajectory, summary)
+
+
+@dataclass
+class Prediction:
+    """A solved scenario.
+
+    Attributes:
+        scenario: what was predicted.
+        best: the best solve (or the least bad one if none succeeded).
+        results: every start's result.
+        trajectory: name (with unit) -> (N,) array, see :func:`_trajectory`.
+        summary: JSON-ready metrics (``summary.json``).
+    """
+
+    scenario: Scenario
+    best: SolveResult
+    results: list[SolveResult]
+    trajectory: dict[str, np.ndarray]
+    summary: dict[str, Any]
+
+    @property
+    def success(self) -> bool:
+        return bool(self.best.success)
+
+
+def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
+    """Build the scenario's optimisation problem (the expensive, once-per-structure step)."""
+    start = time.perf_counter()
+    model = scenario_model(scenario)
+    criteria = [criterion(name, weight) for name, weight in scenario.criterion.items()]
+    if scenario.duration_range_s is None:
+        duration = Duration.fixed(scenario.duration_s)
+    else:
+        duration = Duration.free(*scenario.duration_range_s, initial=scenario.duration_s)
+    problem = Problem(
+        signals=model.signals,
+        boundary=_boundary(scenario),
+        lower=scenario.limits.q_min,
+        upper=scenario.limits.q_max,
+        segments=scenario.segments,
+        samples=scenario.samples,
+        duration=duration,
+        criteria=criteria,
+        constraints=list(model.constraints),
+        design=list(model.design),
+        parameters=model.parameters,
+        fixed_parameters=model.fixed,
+        names=HUMAN_JOINTS,
+    )
+    compiled = build(problem, jit=jit)
+    return Predictor(scenario, model, compiled, time.perf_counter() - start)
+
+
+def predict(scenario: Scenario, starts: int | None = None, jit: bool = True) -> Prediction:
+    """Build and solve one scenario."""
+    return prepare(scenario, jit=jit).predict(starts=starts)
+
+
+def _boundary(scenario: Scenario) -> BoundaryConditions:
+    b = scenario.boundary
+    return BoundaryConditions(
+        q_start=b.q_start, q_end=b.q_end, qd_start=b.qd_start, qd_end=b.qd_end
+    )
+
+
+def _best(results: list[SolveResult]) -> SolveResult:
+    solved = [r for r in results if r.success]
+    pool = solved or results
+    return min(pool, key=lambda r: (r.constraint_violation if not solved else 0.0, r.objective))
+
+
+def _trajectory(sc: Scenario, model: ScenarioModel, dense: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Every series of the solution, keys with units (the results-folder contract)."""
+    s = dense["signals"]
+    out: dict[str, np.ndarray] = {"time_s": np.asarray(dense["t"], dtype=float)}
+    if model.closed is None:
+        q, qd, qdd = dense["q"], dense["qd"], dense["qdd"]
+        joints: tuple[str, ...] = HUMAN_JOINTS
+    else:
+        q, qd, qdd = s["q_full"], s["qd_full"], s["qdd_full"]
+        joints = model.closed.chain.joint_names
+    for i, j in enumerate(joints):
+        if j == "device":
+            out["device_q_m"], out["device_qd_m_s"], out["device_qdd_m_s2"] = (
+                q[:, i],
+                qd[:, i],
+                qdd[:, i],
+            )
+        else:
+            out[f"{j}_q_rad"], out[f"{j}_qd_rad_s"], out[f"{j}_qdd_rad_s2"] = (
+                q[:, i],
+                qd[:, i],
+                qdd[:, i],
+            )
+    tau_human = s["tau_human"]
+    for i, j in enumerate(HUMAN_JOINTS):
+        if j in model.actuated:
+            out[f"{j}_tau_Nm"] = tau_human[:, i]
+    out["feet_grf_x_N"], out["feet_grf_y_N"] = s["grf"][:, 0], s["grf"][:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cop = np.where(s["grf"][:, 1] > 0, s["ground_moment"][:, 0] / s["grf"][:, 1], np.nan)
+    out["cop_x_m"] = cop
+    out["com_x_m"], out["com_y_m"] = s["com"][:, 0], s["com"][:, 1]
+    if model.closed is not None:
+        out["device_length_m"] = s["device_length"][:, 0]
+        out["device_force_N"] = s["device_force"][:, 0]
+        out["tip_grf_x_N"], out["tip_grf_y_N"] = s["tip"][:, 0], s["tip"][:, 1]
+        out["lambda_x_N"], out["lambda_y_N"] = s["tip"][:, 0], s["tip"][:, 1]
+        out["singularity_measure"] = np.abs(s["det"][:, 0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out["required_friction"] = np.where(
+                s["tip"][:, 1] > 0, np.abs(s["tip"][:, 0]) / s["tip"][:, 1], np.nan
+            )
+    return out
+
+
+def _integral(t: np.ndarray, y: np.ndarray) -> float:
+    return float(np.trapezoid(y, t))
+
+
+def _summary(
+    sc: Scenario,
+    model: ScenarioModel,
+    best: SolveResult,
+    results: list[SolveResult],
+    traj: dict[str, np.ndarray],
+    build_time: float,
+    wall: float,
+) -> dict[str, Any]:
+    t = traj["time_s"]
+    human_tau = {j: traj[f"{j}_tau_Nm"] for j in HUMAN_JOINTS if f"{j}_tau_Nm" in traj}
+    effort_all = sum(tau**2 for tau in human_tau.values())
+    effort_own = sum(traj[f"{j}_tau_Nm"] ** 2 for j in sc.effort_joints if j in HUMAN_JOINTS)
+    peak = {j: float(np.max(np.abs(human_tau[j]))) if j in human_tau else 0.0 for j in HUMAN_JOINTS}
+    device = model.closed is not None
+    summary: dict[str, Any] = {
+        "sitstand_version": __version__,
+        "scenario": sc.name,
+        "model": sc.model,
+        "subject": {
+            "mass_kg": sc.subject.mass_kg,
+            "height_m": sc.subject.height_m,
+            "sex": sc.subject.sex,
+        },
+        "duration_s": float(best.duration),
+        "solver": {
+            "status": best.status,
+            "message": best.message,
+            "iterations": int(best.iterations),
+            "solve_time_s": float(best.solve_time_s),
+            "build_time_s": float(build_time),
+            "wall_time_s": float(wall),
+            "starts": len(results),
+            "successes": sum(bool(r.success) for r in results),
+            "objective": float(best.objective),
+        },
+        "actuated": list(sc.actuated),
+        "effort_joints": list(sc.effort_joints),
+        "dynamic_effort": _integral(t, effort_own),
+        "dynamic_effort_human_joints": _integral(t, effort_all),
+        "peak_abs_torque_Nm": peak,
+        "peak_abs_torque_Nm_per_kg": {j: v / sc.subject.mass_kg for j, v in peak.items()},
+        "peak_device_force_N": float(np.max(traj["device_force_N"])) if device else None,
+        "min_device_force_N": float(np.min(traj["device_force_N"])) if device else None,
+        "device_force_mode": sc.device.force if sc.device else None,
+        "feet_grf_vertical_N": {
+            "min": float(traj["feet_grf_y_N"].min()),
+            "max": float(traj["feet_grf_y_N"].max()),
+        },
+        "com_x_m": {"min": float(traj["com_x_m"].min()), "max": float(traj["com_x_m"].max())},
+        "required_friction": float(np.nanmax(traj["required_friction"])) if device else None,
+        "min_singularity_measure": float(traj["singularity_measure"].min()) if device else None,
+        "constraint_violation_max": float(best.constraint_violation),
+        "design": {k: float(v) for k, v in best.design.items()},
+    }
+    if device:
+        body_weight = (model.body.mass_kg + model.body.feet_mass_kg) * GRAVITY
+        summary["device_peak_body_weight_share"] = float(traj["tip_grf_y_N"].max() / body_weight)
+        summary["device_ground_x_m"] = float(
+            best.design.get("ground_x_m", sc.device.ground_x_m if sc.device else np.nan)
+        )
+        summary["device_length_m"] = {
+            "min": float(traj["device_length_m"].min()),
+            "max": float(traj["device_length_m"].max()),
+        }
+        summary["tip_grf_x_abs_max_N"] = float(np.abs(traj["tip_grf_x_N"]).max())
+    return summary
+
+
+def comparison(unaided: Prediction, aided: Prediction) -> dict[str, Any]:
+    """How the device changes the rise: peak torques and effort, in per cent (negative:
+    the device lowers it)."""
+
+    def change(a: float, b: float) -> float:
+        return 100.0 * (a - b) / b if b else 0.0
+
+    pu, pa = unaided.summary["peak_abs_torque_Nm"], aided.summary["peak_abs_torque_Nm"]
+    out: dict[str, Any] = {}
+    for j in HUMAN_JOINTS:
+        out[f"{j}_peak_reduction_pct"] = -change(pa[j], pu[j])
+    out["effort_reduction_pct"] = -change(
+        aided.summary["dynamic_effort_human_joints"], unaided.summary["dynamic_effort_human_joints"]
+    )
+    out["any_joint_peak_higher_with_device"] = bool(
+        any(pa[j] > pu[j] * (1 + 1e-9) for j in HUMAN_JOINTS)
+    )
+    out["unaided"] = unaided.summary
+    out["aided"] = aided.summary
+    return out
