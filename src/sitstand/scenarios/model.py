@@ -46,7 +46,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from sitstand.body.human import ThreeLinkBody, human_chain, three_link_body
+from sitstand.body.human import Subject, ThreeLinkBody, human_chain, three_link_body
 from sitstand.dynamics.constrained import cut_open_newton_euler
 from sitstand.dynamics.newton_euler import rnea
 from sitstand.mechanism.chain import parameter_vector, symbolic_copy
@@ -61,9 +61,10 @@ from sitstand.optimize import (
     torque_limits,
     window,
 )
-from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
+from sitstand.scenarios.scenario import HUMAN_JOINTS, Boundary, Scenario
 
 DEVICE_JOINTS = ("shoulder", "device")
+_NO_BOUNDARY = Boundary(*(np.zeros(3) for _ in range(4)))
 
 
 @dataclass(frozen=True)
@@ -108,10 +109,12 @@ def scenario_model(scenario: Scenario) -> ScenarioModel:
     else:
         signals, values, closed, design = _aided_signals(scenario, body)
     constraints = _constraints(scenario, closed)
+    fixed = values == 0.0
+    fixed[-3:] = False  # the torque capacities stay parameters
     return ScenarioModel(
         signals=signals,
         parameters=values,
-        fixed=values == 0.0,
+        fixed=fixed,
         design=design,
         constraints=tuple(constraints),
         body=body,
@@ -121,12 +124,38 @@ def scenario_model(scenario: Scenario) -> ScenarioModel:
 
 
 def parameters_for(scenario: Scenario) -> np.ndarray:
-    """The ``p`` values of a scenario (another subject of the same structure)."""
+    """The ``p`` values of a scenario: the chain's (or the six-bar's) numbers, the feet's
+    mass, and the torque capacity of ankle, knee and hip (1 N·m where a joint has no
+    limit: its ``torque_use`` signal is then not constrained)."""
     body = three_link_body(scenario.subject)
+    caps = [scenario.limits.torque_max.get(j, 1.0) for j in HUMAN_JOINTS]
     if scenario.model == "human":
-        return np.concatenate([parameter_vector(human_chain(body)), [body.feet_mass_kg]])
-    closed = _closed_chain(scenario, body)
-    return np.concatenate([closed_parameter_vector(closed), [body.feet_mass_kg]])
+        numbers = parameter_vector(human_chain(body))
+    else:
+        numbers = closed_parameter_vector(_closed_chain(scenario, body))
+    return np.concatenate([numbers, [body.feet_mass_kg], caps])
+
+
+def structure_key(scenario: Scenario) -> str:
+    """What fixes a built problem: scenarios with equal keys re-solve one build.
+
+    The subject, the boundary values, the torque capacities' values, a fixed ground point
+    of the device, the seed and the number of starts are parameters; all else is structure.
+    """
+    device = scenario.device
+    if device is not None and device.ground_x_range_m is None:
+        device = replace(device, ground_x_m=0.0)
+    canonical = replace(
+        scenario,
+        name="",
+        subject=Subject(),
+        boundary=_NO_BOUNDARY,
+        device=device,
+        starts=0,
+        seed=0,
+        limits=replace(scenario.limits, torque_max={k: 0.0 for k in scenario.limits.torque_max}),
+    )
+    return repr(canonical)
 
 
 def _unaided_signals(scenario: Scenario, body: ThreeLinkBody) -> tuple[ca.Function, np.ndarray]:
@@ -139,21 +168,22 @@ def _unaided_signals(scenario: Scenario, body: ThreeLinkBody) -> tuple[ca.Functi
     grf = result.forces[0][:2] - feet_mass * g[:2]
     effort = [HUMAN_JOINTS.index(j) for j in scenario.effort_joints]
     tau_human = result.tau * ca.DM([1.0 if j in scenario.actuated else 0.0 for j in HUMAN_JOINTS])
+    caps = ca.SX.sym("torque_capacity", 3)
     function = ca.Function(
         "unaided_signals",
-        [q, qd, qdd, ca.vertcat(p_chain, feet_mass)],
+        [q, qd, qdd, ca.vertcat(p_chain, feet_mass, caps)],
         [
             result.tau[effort],
             tau_human,
+            tau_human / caps,
             grf,
             result.moments[0][2],
             centre_of_mass(chain_sym, q)[:2],
         ],
         ["q", "qd", "qdd", "p"],
-        ["tau", "tau_human", "grf", "ground_moment", "com"],
+        ["tau", "tau_human", "torque_use", "grf", "ground_moment", "com"],
     )
-    values = np.concatenate([parameter_vector(chain), [body.feet_mass_kg]])
-    return function, values
+    return function, parameters_for(scenario)
 
 
 def _closed_chain(scenario: Scenario, body: ThreeLinkBody) -> ClosedChain:
@@ -217,7 +247,9 @@ def _aided_signals(
     # Centre of mass of the human's three links (the device's parts are light and are
     # not part of "the body" whose window the study bounded).
     com = centre_of_mass(closed_sym.chain, q, links=list(HUMAN_JOINTS))[:2]
-    inputs = [th, thd, thdd, ca.vertcat(p_closed, feet_mass)]
+    caps = ca.SX.sym("torque_capacity", 3)
+    tau_human = tau_all[:3] * human_mask
+    inputs = [th, thd, thdd, ca.vertcat(p_closed, feet_mass, caps)]
     input_names = ["q", "qd", "qdd", "p"]
     if z_parts:
         inputs.append(ca.vertcat(*z_parts))
@@ -227,7 +259,8 @@ def _aided_signals(
         inputs,
         [
             tau_all[effort],
-            tau_all[:3] * human_mask,
+            tau_human,
+            tau_human / caps,
             grf,
             ne.moments[0][2],
             com,
@@ -243,6 +276,7 @@ def _aided_signals(
         [
             "tau",
             "tau_human",
+            "torque_use",
             "grf",
             "ground_moment",
             "com",
@@ -255,18 +289,19 @@ def _aided_signals(
             "qdd_full",
         ],
     )
-    values = np.concatenate([closed_parameter_vector(closed), [body.feet_mass_kg]])
-    return function, values, closed, tuple(design)
+    return function, parameters_for(scenario), closed, tuple(design)
 
 
 def _constraints(scenario: Scenario, closed: ClosedChain | None) -> list[Any]:
     out: list[Any] = []
     if scenario.limits.torque_max:
-        caps = [scenario.limits.torque_max.get(j) for j in HUMAN_JOINTS]
+        # |tau / capacity| <= 1 with the capacity an NLP parameter: a weaker or stronger
+        # joint re-solves the same build.
+        limited = [j in scenario.limits.torque_max for j in HUMAN_JOINTS]
         out += torque_limits(
-            lower=[None if c is None else -c for c in caps],
-            upper=caps,
-            signal="tau_human",
+            lower=[-1.0 if on else None for on in limited],
+            upper=[1.0 if on else None for on in limited],
+            signal="torque_use",
             names=HUMAN_JOINTS,
         )
     if scenario.feet_grf_y_min_N is not None:

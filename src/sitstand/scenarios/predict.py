@@ -32,6 +32,7 @@ from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
 GRAVITY = 9.81
 DENSE_SAMPLES = 201
 """Samples of the reported trajectory (uniform in time, both ends included)."""
+CONSTRAINT_STRIDE = 1
 
 
 @dataclass
@@ -117,6 +118,10 @@ def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
         parameters=model.parameters,
         fixed_parameters=model.fixed,
         names=HUMAN_JOINTS,
+        # IPOPT's cost per iteration grows with the constraint rows: impose the signal
+        # constraints at every 4th sample; the engine's dense re-check (and back-off)
+        # still guarantees them between the samples.
+        constraint_stride=CONSTRAINT_STRIDE,
     )
     compiled = build(problem, jit=jit)
     return Predictor(scenario, model, compiled, time.perf_counter() - start)
@@ -185,7 +190,7 @@ def _trajectory(sc: Scenario, model: ScenarioModel, dense: dict[str, Any]) -> di
     return out
 
 
-def _integral(t: np.ndarray, y: np.ndarray) -> float:
+def _integral(t: np.ndarray, y: Any) -> float:
     return float(np.trapezoid(y, t))
 
 
