@@ -57,6 +57,9 @@ def main(argv: list[str] | None = None) -> None:
 # Sub-commands register themselves on import.
 from sitstand.cli import demo as _demo  # noqa: E402,F401
 from sitstand.cli import derive as _derive  # noqa: E402,F401
+from sitstand.cli import design as _design  # noqa: E402,F401
 from sitstand.cli import inverse_dynamics as _inverse_dynamics  # noqa: E402,F401
 from sitstand.cli import model as _model  # noqa: E402,F401
+from sitstand.cli import predict as _predict  # noqa: E402,F401
 from sitstand.cli import segment as _segment  # noqa: E402,F401
+from sitstand.cli import validate as _validate  # noqa: E402,F401

@@ -126,6 +126,8 @@ def write_results(
     frames: int = 40,
     snapshots: int = 6,
     progress: Progress | None = None,
+    summary: Mapping[str, Any] | None = None,
+    extra_files: Mapping[str, str] | None = None,
 ) -> Path:
     """Write the results folder (layout in the module docstring); returns ``out_dir``.
 
@@ -138,6 +140,10 @@ def write_results(
         frames: the animation's frame count (≥ 2), first to last sample.
         snapshots: poses in ``snapshots.png`` (≥ 2).
         progress: called with each step's description before it starts.
+        summary: with several runs, the top-level ``summary.json`` (default
+            ``{"runs": {name: summary}}``); ``"runs"`` is added to it.
+        extra_files: file name -> text, written at the top level before the folder
+            appears (e.g. ``design.json``), so they share its atomicity.
 
     Raises:
         InputError: a bad output folder (see :func:`check_output_folder`), a run the
@@ -163,11 +169,14 @@ def write_results(
         if several:
             step("comparison figures")
             top_figures = write_figures(partial, items)
-            write_json(partial / "summary.json", {"runs": {r.name: r.summary for r in items}})
+            every = {r.name: r.summary for r in items}
+            write_json(partial / "summary.json", {**(summary or {}), "runs": every})
         if comparison is not None:
             write_json(partial / "comparison.json", comparison)
         if solver_log:
             (partial / "solver.log").write_text(solver_log, encoding="utf-8")
+        for file_name, content in (extra_files or {}).items():
+            (partial / file_name).write_text(content, encoding="utf-8")
         step("report.html")
         text = report_html(pages, comparison, top_figures, solver_log)
         (partial / REPORT).write_text(text, encoding="utf-8")

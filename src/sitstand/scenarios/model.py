@@ -109,8 +109,18 @@ def scenario_model(scenario: Scenario) -> ScenarioModel:
     else:
         signals, values, closed, design = _aided_signals(scenario, body)
     constraints = _constraints(scenario, closed)
+    # Exact zeros of the planar chain (twists, off-axis inertia, gravity's x and z) are
+    # structure and are baked into the graph; the subject's numbers, the feet, the spring,
+    # the torque capacities and the device's ground point stay parameters.
     fixed = values == 0.0
-    fixed[-3:] = False  # the torque capacities stay parameters
+    n_numbers = (
+        parameter_vector(human_chain(body)).size
+        if closed is None
+        else (closed_parameter_vector(closed).size)
+    )
+    fixed[n_numbers:] = False
+    if closed is not None:
+        fixed[parameter_vector(closed.chain).size + 3] = False  # the ground point's x
     return ScenarioModel(
         signals=signals,
         parameters=values,
@@ -129,11 +139,15 @@ def parameters_for(scenario: Scenario) -> np.ndarray:
     limit: its ``torque_use`` signal is then not constrained)."""
     body = three_link_body(scenario.subject)
     caps = [scenario.limits.torque_max.get(j, 1.0) for j in HUMAN_JOINTS]
+    spring: list[float] = []
     if scenario.model == "human":
         numbers = parameter_vector(human_chain(body))
     else:
-        numbers = closed_parameter_vector(_closed_chain(scenario, body))
-    return np.concatenate([numbers, [body.feet_mass_kg], caps])
+        numbers = closed_parameter_vector(closed_chain(scenario, body))
+        device = scenario.device
+        if device is not None and device.force == "spring" and device.stiffness_N_m is not None:
+            spring = [device.stiffness_N_m]
+    return np.concatenate([numbers, [body.feet_mass_kg], spring, caps])
 
 
 def structure_key(scenario: Scenario) -> str:
@@ -186,7 +200,9 @@ def _unaided_signals(scenario: Scenario, body: ThreeLinkBody) -> tuple[ca.Functi
     return function, parameters_for(scenario)
 
 
-def _closed_chain(scenario: Scenario, body: ThreeLinkBody) -> ClosedChain:
+def closed_chain(scenario: Scenario, body: ThreeLinkBody) -> ClosedChain:
+    """The six-bar of a scenario: the spring is no actuator, so in spring mode the device
+    joint is passive (its generalised force is the spring's)."""
     device = scenario.device
     assert device is not None
     if device.force == "spring":
@@ -203,20 +219,25 @@ def _aided_signals(
 ) -> tuple[ca.Function, np.ndarray, ClosedChain, tuple[DesignVariable, ...]]:
     device = scenario.device
     assert device is not None
-    closed = _closed_chain(scenario, body)
+    closed = closed_chain(scenario, body)
     closed_sym, p_closed = symbolic_closed_copy(closed)
     feet_mass = ca.SX.sym("feet_mass")
 
     design: list[DesignVariable] = []
     z_parts: list[Any] = []
+    p_spring: list[Any] = []
     if device.force == "spring":
         stiffness = ca.SX.sym("stiffness")
         free_length = ca.SX.sym("free_length")
-        lo, hi = device.stiffness_range_N_m
-        design.append(DesignVariable("stiffness_N_m", lo, hi, initial=0.25 * (lo + hi)))
+        if device.stiffness_N_m is None:
+            lo, hi = device.stiffness_range_N_m
+            design.append(DesignVariable("stiffness_N_m", lo, hi, initial=0.25 * (lo + hi)))
+            z_parts.append(stiffness)
+        else:
+            p_spring.append(stiffness)
         lo, hi = device.free_length_range_m
         design.append(DesignVariable("free_length_m", lo, hi))
-        z_parts += [stiffness, free_length]
+        z_parts.append(free_length)
     if device.ground_x_range_m is not None:
         ground_x = ca.SX.sym("ground_x")
         lo, hi = device.ground_x_range_m
@@ -249,7 +270,7 @@ def _aided_signals(
     com = centre_of_mass(closed_sym.chain, q, links=list(HUMAN_JOINTS))[:2]
     caps = ca.SX.sym("torque_capacity", 3)
     tau_human = tau_all[:3] * human_mask
-    inputs = [th, thd, thdd, ca.vertcat(p_closed, feet_mass, caps)]
+    inputs = [th, thd, thdd, ca.vertcat(p_closed, feet_mass, *p_spring, caps)]
     input_names = ["q", "qd", "qdd", "p"]
     if z_parts:
         inputs.append(ca.vertcat(*z_parts))

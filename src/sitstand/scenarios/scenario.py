@@ -66,6 +66,7 @@ class Device:
             ``ground_x_range_m`` is given, in which case the optimiser chooses).
         force_max_N: upper bound of the device's push, N.
         stiffness_range_N_m, free_length_range_m: co-design bounds of the spring.
+        stiffness_N_m: a fixed stiffness (an NLP parameter) instead of co-designing it.
         friction_mu: friction coefficient of the tip (the cone |F_x| ≤ μ F_y is imposed
             in ``push`` and ``spring`` modes), dimensionless.
         sleeve_mass_kg, rod_mass_kg: the device's two parts (upper sleeve pinned at the
@@ -78,6 +79,7 @@ class Device:
     force_max_N: float = 400.0
     stiffness_range_N_m: tuple[float, float] = (0.0, 20000.0)
     free_length_range_m: tuple[float, float] = (0.8, 2.0)
+    stiffness_N_m: float | None = None
     friction_mu: float = 0.5
     sleeve_mass_kg: float = 0.6
     rod_mass_kg: float = 0.4
@@ -121,6 +123,7 @@ class Scenario:
     device: Device | None
     starts: int = 8
     seed: int = 0
+    source_text: str = ""
 
     def with_subject(self, subject: Subject) -> Scenario:
         return replace(self, subject=subject)
@@ -165,8 +168,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 f"(presets: {', '.join(preset_names())})"
             )
         path = Path(str(preset))
-    data = _read_toml(path)
-    return parse_scenario(data, source=path.name, default_name=path.stem)
+    text = _read_text(path)
+    data = _parse_toml(text, path)
+    return replace(parse_scenario(data, source=path.name, default_name=path.stem), source_text=text)
 
 
 def load_subject_file(path: str | Path) -> Subject:
@@ -179,13 +183,24 @@ def load_subject_file(path: str | Path) -> Subject:
     return parse_subject(data["subject"], f"{where}: subject")
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+def _read_text(path: Path) -> str:
     try:
-        return tomllib.loads(path.read_text())
+        return path.read_text()
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+
+
+def _parse_toml(text: str, path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    return _parse_toml(_read_text(path), path)
 
 
 def parse_subject(table: Any, where: str = "subject") -> Subject:
@@ -344,10 +359,17 @@ def _device(table: Any, where: str) -> Device:
             f"{where}.force: must be one of {', '.join(DEVICE_FORCE_MODES)}, got {force!r}"
         )
     values: dict[str, Any] = {"force": force}
-    for key in ("ground_x_m", "force_max_N", "friction_mu", "sleeve_mass_kg", "rod_mass_kg"):
+    for key in (
+        "ground_x_m",
+        "force_max_N",
+        "friction_mu",
+        "sleeve_mass_kg",
+        "rod_mass_kg",
+        "stiffness_N_m",
+    ):
         if key in table:
             values[key] = _number(table[key], f"{where}.{key}")
-    for key in ("force_max_N", "friction_mu", "sleeve_mass_kg", "rod_mass_kg"):
+    for key in ("force_max_N", "friction_mu", "sleeve_mass_kg", "rod_mass_kg", "stiffness_N_m"):
         if key in values and values[key] < 0:
             raise InputError(f"{where}.{key}: must be >= 0, got {values[key]}")
     for key in ("ground_x_range_m", "stiffness_range_N_m", "free_length_range_m"):

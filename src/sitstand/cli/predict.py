@@ -1,0 +1,276 @@
+"""``sitstand predict``, ``compare`` and ``design``: the mission's three commands.
+
+Each writes a results folder (``sitstand.report.write_results``: atomic; refused if it
+exists unless ``--overwrite``; an unwritable folder is refused before any solving) and
+exits 0 on success, 1 if the solver failed (the folder and its summary are still
+written, with the failure status), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.console import Console
+
+from sitstand.body.human import Subject
+from sitstand.cli import cli
+from sitstand.errors import InputError
+from sitstand.report import write_results
+from sitstand.report.folder import check_output_folder
+from sitstand.report.run import json_ready
+from sitstand.scenarios.predict import Prediction, comparison, prepare
+from sitstand.scenarios.results import run_result
+from sitstand.scenarios.scenario import Scenario, load_scenario, load_subject_file
+
+
+def subject_options(function: Callable[..., Any]) -> Callable[..., Any]:
+    """The options every prediction command shares."""
+    options = [
+        click.option(
+            "--subject",
+            "subject_file",
+            type=click.Path(dir_okay=False),
+            help="TOML file with a [subject] table; replaces the scenario's subject.",
+        ),
+        click.option("--mass", type=float, help="Body mass, kg (overrides the subject)."),
+        click.option("--height", type=float, help="Stature, m (overrides the subject)."),
+        click.option("--sex", type=click.Choice(["male", "female"]), help="de Leva table."),
+        click.option(
+            "--out",
+            "out_dir",
+            required=True,
+            type=click.Path(file_okay=False),
+            help="Results folder to create.",
+        ),
+        click.option("--overwrite", is_flag=True, help="Replace an existing results folder."),
+        click.option("--starts", type=int, help="Multistart count (default: the scenario's)."),
+        click.option(
+            "--frames", type=int, default=40, show_default=True, help="Frames of animation.gif."
+        ),
+        click.option("--quiet", is_flag=True, help="Print nothing but errors."),
+        click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON."),
+    ]
+    for option in reversed(options):
+        function = option(function)
+    return function
+
+
+def with_subject(
+    scenario: Scenario,
+    subject_file: str | None,
+    mass: float | None,
+    height: float | None,
+    sex: str | None,
+) -> Scenario:
+    """The scenario with ``--subject`` and then ``--mass/--height/--sex`` applied."""
+    subject = load_subject_file(subject_file) if subject_file else scenario.subject
+    changes: dict[str, Any] = {}
+    if mass is not None:
+        changes["mass_kg"] = mass
+    if height is not None:
+        changes["height_m"] = height
+    if sex is not None:
+        changes["sex"] = sex
+    if changes:
+        subject = Subject(**{**subject.__dict__, **changes})
+    return scenario.with_subject(subject)
+
+
+class Reporter:
+    """Progress on the terminal (Rich), silent with ``--quiet`` or ``--json``."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.console = Console(stderr=True, quiet=quiet)
+
+    def step(self, text: str) -> None:
+        self.console.print(f"[dim]…[/dim] {text}", highlight=False)
+
+    def solve(self, scenario: Scenario, starts: int | None) -> Prediction:
+        with self.console.status(f"building {scenario.name}"):
+            predictor = prepare(scenario)
+        self.step(f"{scenario.name}: built in {predictor.build_time_s:.2f} s")
+        n = scenario.starts if starts is None else starts
+        if n < 1:
+            raise InputError(f"--starts: must be >= 1, got {n}")
+        with self.console.status(f"solving {scenario.name} from {n} starts"):
+            prediction = predictor.predict(starts=n)
+        s = prediction.summary["solver"]
+        self.step(
+            f"{scenario.name}: {s['status']} ({s['successes']}/{s['starts']} starts solved, "
+            f"best in {s['iterations']} iterations, {s['wall_time_s']:.2f} s)"
+        )
+        return prediction
+
+
+def solver_log(predictions: list[Prediction]) -> str:
+    lines = []
+    for p in predictions:
+        lines.append(f"[{p.scenario.name}]")
+        for r in p.results:
+            lines.append(
+                f"  start {r.seed}: {r.status}, {r.iterations} iterations, objective "
+                f"{r.objective:.6g}, violation {r.constraint_violation:.2g}, "
+                f"{r.solve_time_s * 1e3:.1f} ms — {r.message}"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def finish(report: Path, summary: dict[str, Any], ok: bool, quiet: bool, as_json: bool) -> None:
+    if as_json:
+        click.echo(json.dumps(json_ready(summary), indent=2))
+    elif not quiet:
+        click.echo(f"report: {report / 'report.html'}")
+    if not ok:
+        click.echo(f"error: the solver did not succeed: {summary['solver']['message']}", err=True)
+        sys.exit(1)
+
+
+@cli.command()
+@click.option(
+    "--scenario",
+    "scenario_name",
+    default="unaided",
+    show_default=True,
+    help="Preset name (unaided, aided, aided-spring) or a scenario TOML file.",
+)
+@subject_options
+def predict(
+    scenario_name: str,
+    subject_file: str | None,
+    mass: float | None,
+    height: float | None,
+    sex: str | None,
+    out_dir: str,
+    overwrite: bool,
+    starts: int | None,
+    frames: int,
+    quiet: bool,
+    as_json: bool,
+) -> None:
+    """Predict one rise by optimal control and write its results folder.
+
+    \b
+    Example:
+      sitstand predict --scenario unaided --mass 82 --height 1.80 --out out/unaided
+    """
+    scenario = with_subject(load_scenario(scenario_name), subject_file, mass, height, sex)
+    out = check_output_folder(out_dir, overwrite)
+    reporter = Reporter(quiet or as_json)
+    prediction = reporter.solve(scenario, starts)
+    write_results(
+        out,
+        run_result(prediction),
+        overwrite=overwrite,
+        frames=frames,
+        solver_log=solver_log([prediction]),
+        progress=reporter.step,
+    )
+    finish(out, prediction.summary, prediction.success, quiet, as_json)
+
+
+def comparison_pair(device: str, scenario_file: str | None) -> tuple[Scenario, Scenario]:
+    """(unaided, aided) scenarios that differ by the device alone."""
+    if device == "spring":
+        aided = load_scenario(scenario_file or "aided-spring")
+    else:
+        aided = load_scenario(scenario_file or "aided")
+    unaided = load_scenario("unaided")
+    # Same task for both: the aided scenario's boundary conditions, duration and limits.
+    unaided = replace(
+        unaided,
+        name="unaided",
+        boundary=aided.boundary,
+        duration_s=aided.duration_s,
+        duration_range_s=aided.duration_range_s,
+        limits=replace(aided.limits),
+        segments=aided.segments,
+        samples=aided.samples,
+        starts=aided.starts,
+        seed=aided.seed,
+    )
+    return unaided, aided
+
+
+@cli.command()
+@click.option(
+    "--device",
+    type=click.Choice(["spring", "study"]),
+    default="spring",
+    show_default=True,
+    help="spring: the device as built (aided-spring); study: the study's aided model.",
+)
+@click.option(
+    "--scenario",
+    "scenario_file",
+    default=None,
+    help="An aided scenario file to compare instead of the preset.",
+)
+@subject_options
+def compare(
+    device: str,
+    scenario_file: str | None,
+    subject_file: str | None,
+    mass: float | None,
+    height: float | None,
+    sex: str | None,
+    out_dir: str,
+    overwrite: bool,
+    starts: int | None,
+    frames: int,
+    quiet: bool,
+    as_json: bool,
+) -> None:
+    """Predict the same rise with and without the device and compare them.
+
+    The unaided rise gets the aided scenario's boundary conditions, duration and joint
+    limits, so that the difference is the device's alone.
+
+    \b
+    Example:
+      sitstand compare --out out/compare
+      sitstand compare --device study --out out/compare-study
+    """
+    unaided, aided = comparison_pair(device, scenario_file)
+    unaided = with_subject(unaided, subject_file, mass, height, sex)
+    aided = with_subject(aided, subject_file, mass, height, sex)
+    out = check_output_folder(out_dir, overwrite)
+    reporter = Reporter(quiet or as_json)
+    without = reporter.solve(unaided, starts)
+    with_device = reporter.solve(aided, starts)
+    result = comparison(without, with_device)
+    runs = {"unaided": run_result(without, "unaided"), "aided": run_result(with_device, "aided")}
+    summary = {
+        **with_device.summary,
+        "comparison": {k: v for k, v in result.items() if k not in ("unaided", "aided")},
+    }
+    write_results(
+        out,
+        runs,
+        overwrite=overwrite,
+        comparison=result,
+        frames=frames,
+        solver_log=solver_log([without, with_device]),
+        progress=reporter.step,
+        summary=summary,
+    )
+    ok = without.success and with_device.success
+    if as_json:
+        click.echo(json.dumps(json_ready(result), indent=2))
+        if not ok:
+            sys.exit(1)
+        return
+    if not quiet:
+        for joint in ("ankle", "knee", "hip"):
+            click.echo(
+                f"{joint} peak torque change with the device: "
+                f"{-result[f'{joint}_peak_reduction_pct']:+.1f} %"
+            )
+        click.echo(f"dynamic effort change: {-result['effort_reduction_pct']:+.1f} %")
+    failed = without if not without.success else with_device
+    finish(out, failed.summary, ok, quiet, False)

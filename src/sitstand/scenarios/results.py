@@ -1,0 +1,50 @@
+"""A prediction as the results folder sees it (:class:`sitstand.report.RunResult`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sitstand.body.human import human_chain, three_link_body
+from sitstand.report import RunResult
+from sitstand.report.run import split_device_chain
+from sitstand.scenarios.model import closed_chain
+from sitstand.scenarios.predict import Prediction
+from sitstand.scenarios.scenario import Scenario
+
+
+def geometry(scenario: Scenario, ground_x_m: float | None) -> dict[str, float | None]:
+    """Drawing dimensions of a scenario's subject (m)."""
+    body = three_link_body(scenario.subject)
+    return {
+        "shank_m": body.shank.length_m,
+        "thigh_m": body.thigh.length_m,
+        "hat_m": body.hat.length_m,
+        "head_m": 0.13 * scenario.subject.height_m,
+        "device_ground_x_m": ground_x_m,
+        "seat_height_m": None,
+        "foot_heel_m": 0.25 * body.foot_length_m,
+        "foot_toe_m": 0.75 * body.foot_length_m,
+    }
+
+
+def run_result(prediction: Prediction, name: str | None = None) -> RunResult:
+    """The results-folder view of a prediction (its chain, device and drawing data)."""
+    sc = prediction.scenario
+    body = three_link_body(sc.subject)
+    if sc.device is None:
+        chain = human_chain(body)
+        spec = None
+        ground = None
+    else:
+        ground = float(prediction.summary["device_ground_x_m"])
+        closed = closed_chain(sc, body)
+        chain, spec = split_device_chain(closed.chain, np.array([ground, 0.0, 0.0]))
+    return RunResult(
+        name=name or sc.name,
+        trajectory=prediction.trajectory,
+        summary=prediction.summary,
+        geometry=geometry(sc, ground),
+        chain=chain,
+        device_spec=spec,
+        scenario_text=sc.source_text,
+    )
