@@ -12,6 +12,7 @@ from rich.table import Table
 
 from sitstand.body.human import Subject
 from sitstand.cli import cli
+from sitstand.errors import InputError
 from sitstand.measured.validate import validate_motion, write_validation
 
 
@@ -57,6 +58,10 @@ def validate(motion_file: str, forces_file: str | None,
     from sitstand.report.folder import check_output_folder
 
     check_output_folder(out_dir, overwrite)  # refuse before any work
+    if not (math.isfinite(mass_kg) and mass_kg > 0):
+        raise InputError(f"--mass: must be a positive number of kg, got {mass_kg}")
+    if not (math.isfinite(height_m) and 0.5 <= height_m <= 2.5):
+        raise InputError(f"--height: must be within 0.5-2.5 m, got {height_m}")
     subject = Subject(mass_kg=mass_kg, height_m=height_m,
                       sex="female" if sex == "female" else "male")
     result = validate_motion(motion_file, forces_file, subject=subject,
