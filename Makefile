@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/sitstand demo
+	$(BIN)/sitstand demo --out out/demo
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -168,6 +168,7 @@ def test_model_show_prints_the_dh_table() -> None:
 def test_demo_prints_peaks_and_where_the_report_is(tmp_path: Path) -> None:
     result = run("demo", "--out", str(tmp_path / "demo"))
     assert result.returncode == 0, result.stderr
-    assert "peak |tau_knee|" in result.stdout
+    assert "knee peak torque change with the device" in result.stdout
     report = result.stdout.strip().splitlines()[-1]
-    assert report.startswith("report: ") and Path(report.split(": ", 1)[1]).exists()
+    assert report.startswith("report: ") and report.endswith("report.html")
+    assert Path(report.split(": ", 1)[1]).exists()

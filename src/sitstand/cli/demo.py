@@ -1,21 +1,17 @@
-"""``sitstand demo``: the main job on the default subject, as far as it exists.
+"""``sitstand demo``: the main job on the default subject.
 
-Until the prediction lands this runs the inverse dynamics of a sample rise — a
-minimum-jerk blend between the study's seated and standing poses (Table 3.2) over
-2 s — for the default subject, and prints the torques' peaks.
+Runs ``sitstand compare`` (unaided against the spring device, same subject, same task)
+for the default subject into ``out/demo`` and prints where the report is. The sample
+rise below (a minimum-jerk blend between the study's seated and standing poses) is kept
+for tests and examples that need a smooth rise without solving.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 import numpy as np
 
-from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.cli import cli
-from sitstand.dynamics.compiled import InverseDynamics
-from sitstand.io.motion import write_table_atomic
 
 SEATED_DEG = np.array([63.0, 110.0, -113.0])
 STANDING_DEG = np.array([90.0, 0.0, 0.0])
@@ -34,25 +30,17 @@ def minimum_jerk_rise(duration: float, samples: int) -> tuple[np.ndarray, ...]:
 
 @cli.command()
 @click.option("--out", default="out/demo", show_default=True, help="Folder for the results.")
-def demo(out: str) -> None:
-    """Run the main job on the default subject (70 kg, 1.75 m, male) and print where it went.
+@click.pass_context
+def demo(ctx: click.Context, out: str) -> None:
+    """Compare the rise with and without the device for the default subject
+    (70 kg, 1.75 m, male) and print where the report is (replaces the folder).
 
     \b
     Example:
       sitstand demo --out out/demo
     """
-    subject = Subject()
-    chain = human_chain(three_link_body(subject))
-    t, q, qd, qdd = minimum_jerk_rise(2.0, 201)
-    tau, forces, _ = InverseDynamics.build(chain, jit=False)(q, qd, qdd)
-    folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "sample-rise-torques.csv"
-    header = ["time"] + [f"tau_{j}" for j in chain.joint_names] + ["fx_ankle", "fy_ankle"]
-    write_table_atomic(path, header, [t, *tau.T, forces[:, 0, 0], forces[:, 0, 1]])
-    click.echo(f"subject: {subject.mass_kg} kg, {subject.height_m} m, {subject.sex}")
-    click.echo("sample rise: minimum-jerk blend, seated (63, 110, -113) deg -> standing in 2 s")
-    for i, name in enumerate(chain.joint_names):
-        k = int(np.argmax(np.abs(tau[:, i])))
-        click.echo(f"  peak |tau_{name}| = {abs(tau[k, i]):7.2f} N m at t = {t[k]:.2f} s")
-    click.echo(f"report: {path}")
+    from sitstand.cli.predict import compare
+
+    ctx.invoke(compare, out_dir=out, overwrite=True, device="spring", scenario_file=None,
+               subject_file=None, mass=None, height=None, sex=None, starts=None, frames=40,
+               quiet=False, as_json=False)

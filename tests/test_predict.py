@@ -1,0 +1,151 @@
+"""Sit-to-stand predictions, unaided and aided: every preset solves, and physics holds."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from functools import cache
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from sitstand.body.human import Subject, human_chain, three_link_body
+from sitstand.mechanism.kinematics import forward_kinematics, point_acceleration
+from sitstand.scenarios.model import closed_chain, structure_key
+from sitstand.scenarios.predict import Prediction, Predictor, comparison, prepare
+from sitstand.scenarios.scenario import HUMAN_JOINTS, load_scenario
+
+G = 9.81
+
+
+@cache
+def predictor(name: str) -> Predictor:
+    return prepare(load_scenario(name))
+
+
+@cache
+def prediction(name: str) -> Prediction:
+    return predictor(name).predict(starts=1)
+
+
+def full_q(p: Prediction, suffix: str) -> np.ndarray:
+    names = HUMAN_JOINTS if p.scenario.device is None else (*HUMAN_JOINTS, "shoulder", "device")
+    keys = {
+        "q": ("_q_rad", "_q_m"),
+        "qd": ("_qd_rad_s", "_qd_m_s"),
+        "qdd": ("_qdd_rad_s2", "_qdd_m_s2"),
+    }[suffix]
+    cols = [p.trajectory[f"{j}{keys[1] if j == 'device' else keys[0]}"] for j in names]
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize("name", ["unaided", "aided", "aided-spring"])
+def test_each_preset_solves_with_its_constraints_on_a_dense_resampling(name: str) -> None:
+    p = prediction(name)
+    assert p.success, p.summary["solver"]["message"]
+    # the engine re-checks every constraint on a grid 10x denser than the optimisation's
+    assert p.best.violation_dense <= 1e-6
+    s = p.summary
+    sc = p.scenario
+    t = p.trajectory
+    assert np.degrees(t["ankle_q_rad"][0]) == pytest.approx(
+        np.degrees(sc.boundary.q_start[0]), abs=1e-9
+    )
+    assert t["hip_q_rad"][-1] == pytest.approx(sc.boundary.q_end[2], abs=1e-12)
+    if sc.feet_grf_y_min_N is not None:
+        assert t["feet_grf_y_N"].min() >= sc.feet_grf_y_min_N - 1e-6
+    if sc.device is not None:
+        assert t["device_force_N"].min() >= -1e-6
+        assert t["device_force_N"].max() <= sc.device.force_max_N + 1e-6
+        assert np.nanmax(t["required_friction"]) <= sc.device.friction_mu + 1e-6
+        assert s["min_singularity_measure"] > 1e-3
+
+
+@pytest.mark.parametrize("name", ["aided", "aided-spring"])
+def test_the_loop_is_closed_along_the_whole_solution(name: str) -> None:
+    p = prediction(name)
+    body = three_link_body(p.scenario.subject)
+    closed = closed_chain(p.scenario, body)
+    ground = np.array([p.summary["device_ground_x_m"], 0.0])
+    q = ca.SX.sym("q", 5)
+    tip = ca.Function("tip", [q], [forward_kinematics(closed.chain, q)[-1].p[:2]])
+    Q = full_q(p, "q")
+    worst = max(np.linalg.norm(np.array(tip(Q[k])).ravel() - ground) for k in range(len(Q)))
+    assert worst < 1e-9
+
+
+@pytest.mark.parametrize("name", ["unaided", "aided", "aided-spring"])
+def test_ground_reactions_balance_weight_and_momentum(name: str) -> None:
+    """feet + tip = total weight + total rate of momentum, at every sample; the momentum
+    from kinematics alone (the centre of mass's acceleration), not from the dynamics."""
+    p = prediction(name)
+    sc = p.scenario
+    body = three_link_body(sc.subject)
+    chain = human_chain(body) if sc.device is None else closed_chain(sc, body).chain
+    n = chain.n
+    q, qd, qdd = (ca.SX.sym(k, n) for k in ("q", "qd", "qdd"))
+    frames = forward_kinematics(chain, q)
+    rate = 0
+    mass = 0.0
+    for i, joint in enumerate(chain.joints):
+        c = frames[i].point(joint.link.com)
+        rate = rate + joint.link.mass * point_acceleration(c, q, qd, qdd)[:2]
+        mass += float(joint.link.mass)
+    f = ca.Function("rate", [q, qd, qdd], [rate])
+    Q, QD, QDD = full_q(p, "q"), full_q(p, "qd"), full_q(p, "qdd")
+    t = p.trajectory
+    total = mass + body.feet_mass_kg
+    for k in range(len(Q)):
+        momentum = np.array(f(Q[k], QD[k], QDD[k])).ravel()
+        ground = np.array([t["feet_grf_x_N"][k], t["feet_grf_y_N"][k]])
+        if sc.device is not None:
+            ground = ground + np.array([t["tip_grf_x_N"][k], t["tip_grf_y_N"][k]])
+        assert ground == pytest.approx(momentum + np.array([0.0, total * G]), abs=1e-6)
+
+
+def test_the_spring_device_relieves_the_knee_on_the_same_task() -> None:
+    unaided, aided = prediction("unaided"), prediction("aided-spring")
+    assert np.array_equal(unaided.scenario.boundary.q_start, aided.scenario.boundary.q_start)
+    assert unaided.scenario.duration_s == aided.scenario.duration_s
+    result = comparison(unaided, aided)
+    assert result["knee_peak_reduction_pct"] > 10.0
+    assert result["effort_reduction_pct"] > 0.0
+
+
+def test_heavier_subjects_need_larger_torques_and_reuse_the_build() -> None:
+    base = load_scenario("unaided")
+    pr = predictor("unaided")
+    light = pr.predict(base.with_subject(Subject(mass_kg=55.0, height_m=1.60)), starts=1)
+    heavy = pr.predict(base.with_subject(Subject(mass_kg=110.0, height_m=1.90)), starts=1)
+    assert light.success and heavy.success
+    for joint in ("knee", "hip"):
+        assert (
+            heavy.summary["peak_abs_torque_Nm"][joint] > light.summary["peak_abs_torque_Nm"][joint]
+        )
+    fresh = prepare(base.with_subject(Subject(mass_kg=110.0, height_m=1.90))).predict(starts=1)
+    assert fresh.summary["dynamic_effort"] == pytest.approx(
+        heavy.summary["dynamic_effort"], rel=1e-6
+    )
+    assert structure_key(light.scenario) == structure_key(base)
+
+
+def test_reproducible_bit_for_bit_with_the_same_seed() -> None:
+    pr = predictor("unaided")
+    a = pr.predict(starts=3, processes=2)
+    b = pr.predict(starts=3, processes=1)
+    assert np.array_equal(a.best.x, b.best.x)
+    for key in a.trajectory:
+        assert np.array_equal(a.trajectory[key], b.trajectory[key], equal_nan=True)
+
+
+def test_a_weak_knee_is_a_torque_limit_that_holds_or_fails_with_a_status() -> None:
+    base = load_scenario("unaided")
+    unlimited = prediction("unaided").summary["peak_abs_torque_Nm"]["knee"]
+    weak = replace(base, limits=replace(base.limits, torque_max={"knee": 0.8 * unlimited}))
+    pr = prepare(weak)
+    p = pr.predict(starts=1)
+    assert p.success
+    assert p.summary["peak_abs_torque_Nm"]["knee"] <= 0.8 * unlimited * (1 + 1e-6)
+    impossible = replace(base, limits=replace(base.limits, torque_max={"knee": 20.0}))
+    q = pr.predict(impossible, starts=1)
+    assert not q.success and q.summary["solver"]["status"] != "solved"

@@ -1,0 +1,122 @@
+"""predict / compare / design on the command line: outputs, exit codes, bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", "from sitstand.cli import main; main()", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+REQUIRED = {
+    "sitstand_version",
+    "scenario",
+    "subject",
+    "duration_s",
+    "solver",
+    "dynamic_effort",
+    "peak_abs_torque_Nm",
+    "peak_device_force_N",
+    "feet_grf_vertical_N",
+    "com_x_m",
+    "required_friction",
+    "min_singularity_measure",
+    "constraint_violation_max",
+}
+
+
+def test_predict_writes_the_agreed_summary(tmp_path: Path) -> None:
+    out = tmp_path / "p"
+    result = run(
+        "predict",
+        "--scenario",
+        "unaided",
+        "--mass",
+        "82",
+        "--height",
+        "1.8",
+        "--starts",
+        "2",
+        "--frames",
+        "4",
+        "--out",
+        str(out),
+        "--json",
+    )
+    assert result.returncode == 0, result.stderr
+    printed = json.loads(result.stdout)
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert REQUIRED <= set(on_disk) and printed == on_disk
+    assert on_disk["subject"] == {"mass_kg": 82.0, "height_m": 1.8, "sex": "male"}
+    assert on_disk["solver"]["status"] == "solved" and on_disk["solver"]["starts"] == 2
+    assert (out / "trajectory.csv").exists() and (out / "report.html").exists()
+    again = run("predict", "--scenario", "unaided", "--out", str(out), "--frames", "4")
+    assert again.returncode == 2 and "exists" in again.stderr
+
+
+def test_compare_writes_comparison_and_summary(tmp_path: Path) -> None:
+    out = tmp_path / "c"
+    result = run("compare", "--out", str(out), "--starts", "1", "--frames", "4", "--quiet")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout == ""
+    comparison = json.loads((out / "comparison.json").read_text())
+    for key in (
+        "knee_peak_reduction_pct",
+        "hip_peak_reduction_pct",
+        "ankle_peak_reduction_pct",
+        "effort_reduction_pct",
+        "any_joint_peak_higher_with_device",
+    ):
+        assert key in comparison
+    assert comparison["unaided"]["duration_s"] == comparison["aided"]["duration_s"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert REQUIRED <= set(summary) and set(summary["runs"]) == {"unaided", "aided"}
+
+
+def test_a_failed_solve_writes_its_summary_and_exits_1(tmp_path: Path) -> None:
+    scenario = tmp_path / "weak.toml"
+    text = (Path(__file__).parents[1] / "src/sitstand/scenarios/presets/unaided.toml").read_text()
+    scenario.write_text(
+        text.replace("[criterion]", "[limits.torque_max_Nm]\nknee = 10.0\n\n[criterion]")
+    )
+    out = tmp_path / "f"
+    result = run(
+        "predict", "--scenario", str(scenario), "--starts", "1", "--frames", "4", "--out", str(out)
+    )
+    assert result.returncode == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["solver"]["status"] != "solved"
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["predict", "--scenario", "sideways"], "neither a file nor a preset"),
+        (["predict", "--mass", "-3"], "mass_kg: must be > 0"),
+        (["predict", "--height", "3.2"], "height_m: must be within 0.5-2.5"),
+        (["compare", "--subject", "no-such.toml"], "no such file"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args: list[str], message: str, tmp_path: Path) -> None:
+    out = tmp_path / "x"
+    result = run(*args, "--out", str(out))
+    assert result.returncode == 2, result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_unwritable_output_is_refused_before_solving(tmp_path: Path) -> None:
+    result = run("predict", "--out", "/proc/sitstand-cannot-write-here")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
