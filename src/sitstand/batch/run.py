@@ -1,0 +1,459 @@
+"""Running a sweep on Dask: build each problem once per worker, re-solve every case.
+
+``run_sweep(spec, out)`` expands the sweep (validating every case first), skips the cases
+whose ``case_id`` is already in ``out``'s journal, and sends the rest to Dask in small
+chunks: by default to a :class:`distributed.LocalCluster` of this machine's cores (one
+process per core, one thread each), or to an existing scheduler (``tcp://host:port``).
+
+**One build per structure per worker.** A worker keeps a cache of
+:class:`~sitstand.scenarios.predict.Predictor` objects keyed by the problem's structure
+(:func:`structure_key`); a case of a known structure is only a re-solve with its own
+numbers (subject, boundary values, capacities, ground point: NLP parameters). Each
+structure's predictor is built from one *representative* scenario — the sweep's first
+case of that structure — whichever case a worker meets first, so that the numbers of a
+case never depend on which worker ran it or what it ran before: the same spec and seed
+give the same rows bit for bit with 1, 2 or 20 workers, and run one by one.
+
+**Rows.** Each case becomes one row: ``case_index``, ``case_id``, ``status`` (the
+solver's: ``solved``, ``acceptable``, ``infeasible``, ``max_iterations`` …, or ``error``
+when the case raised), ``feasible`` (solved or acceptable: standing was possible under
+the case's limits), ``reason`` (why not, else empty), one column per varied key named by
+its dotted path, then the prediction's summary flattened with dots
+(``peak_abs_torque_Nm.knee``, ``solver.iterations``, ``design.stiffness_N_m`` …),
+without its timings (which differ from run to run). A summary key that equals a
+varied key's path is written as ``result.<key>``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+
+from sitstand.batch.cases import Case, case_id, expand
+from sitstand.batch.spec import SweepSpec
+from sitstand.batch.store import Journal, write_table
+from sitstand.errors import InputError
+from sitstand.scenarios import predict as predict_module
+from sitstand.scenarios.scenario import Scenario
+
+SUCCESS = ("solved", "acceptable")
+CONNECT_TIMEOUT_S = 5.0
+WORKER_WAIT_S = 10.0
+TIMING_KEYS = {"solver.solve_time_s", "solver.build_time_s", "solver.wall_time_s"}
+"""Summary keys left out of the rows: timings differ between runs of the same case."""
+FIXED_COLUMNS = ("case_index", "case_id", "status", "feasible", "reason")
+
+
+@dataclass(frozen=True)
+class SweepReport:
+    """What a run did.
+
+    Attributes:
+        folder: the output folder.
+        cases: cases in the sweep.  skipped: already in the journal before this run.
+        ran: solved (or failed) in this run.  failed: rows not feasible, all runs.
+        duplicates: duplicate cases dropped at expansion.
+        elapsed_s: wall time of the run, s (expansion to the compacted table).
+        compute_s: from the first submission to the last result, s.
+        workers: Dask workers used (0 when nothing was left to run).
+        paths: files written (results.parquet, results.csv).
+    """
+
+    folder: Path
+    cases: int
+    skipped: int
+    ran: int
+    failed: int
+    duplicates: int
+    elapsed_s: float
+    compute_s: float
+    workers: int
+    paths: tuple[Path, ...]
+
+    @property
+    def rate(self) -> float:
+        """Cases per second of this run, overhead included (cluster start, compaction)."""
+        return self.ran / self.elapsed_s if self.elapsed_s > 0 else math.nan
+
+
+# --- the worker side ------------------------------------------------------------------
+
+
+def structure_key(scenario: Scenario) -> Any:
+    """A hashable key: scenarios with equal keys re-solve one built problem.
+
+    Uses the prediction's own ``structure_key`` (:mod:`sitstand.scenarios.predict` or
+    :mod:`~sitstand.scenarios.model`) when there is one; otherwise a conservative key
+    (everything but the subject's mass, height and sex, the boundary values, the
+    multistart count and seed), so that a case is never solved by a problem built for a
+    different structure.
+    """
+    from sitstand.scenarios import model as model_module
+
+    lead = getattr(predict_module, "structure_key", None) or getattr(
+        model_module, "structure_key", None
+    )
+    if lead is not None:
+        return ("predict", lead(scenario))
+    b = scenario.boundary
+    zeros = type(b)(b.q_start * 0, b.q_end * 0, b.qd_start * 0, b.qd_end * 0)
+    subject = replace(scenario.subject, mass_kg=70.0, height_m=1.75, sex="male")
+    return ("own", case_id(replace(scenario, subject=subject, boundary=zeros, starts=1, seed=0)))
+
+
+_LOCAL = threading.local()
+
+
+def _predictors() -> dict[Any, Any]:
+    cache = getattr(_LOCAL, "predictors", None)
+    if cache is None:
+        cache = _LOCAL.predictors = {}
+    return cache
+
+
+def solve_case(
+    scenario: Scenario, representative: Scenario | None = None, cache: dict[Any, Any] | None = None
+) -> dict[str, Any]:
+    """Predict one case; the row's status, feasibility, reason and flattened metrics.
+
+    Args:
+        scenario: the case.
+        representative: the scenario to build the problem from (default: ``scenario``);
+            the sweep passes its first case of the same structure.
+        cache: structure key -> Predictor (default: this thread's cache); pass ``{}``
+            to build afresh.
+
+    Never raises for a case that fails: the row says ``status = "error"`` and why.
+    """
+    cache = _predictors() if cache is None else cache
+    rep = representative or scenario
+    start = time.perf_counter()
+    try:
+        key = structure_key(rep)
+        predictor = cache.get(key)
+        if predictor is None:
+            predictor = cache[key] = predict_module.prepare(rep)
+        try:
+            prediction = predictor.predict(scenario, processes=1)
+        except InputError as exc:
+            if "rebuild" not in str(exc):
+                raise
+            # A value the built problem holds as structure (e.g. an exact zero): build
+            # this case's own problem; deterministic all the same.
+            prediction = predict_module.prepare(scenario).predict(processes=1)
+        summary = prediction.summary
+        status = str(summary["solver"]["status"])
+        metrics = {k: v for k, v in flatten(summary).items() if k not in TIMING_KEYS}
+        feasible = status in SUCCESS
+        reason = "" if feasible else str(summary["solver"].get("message", status))
+    except Exception as exc:  # a case that raises is a row, not a crash of the sweep
+        status, feasible, metrics = "error", False, {}
+        reason = _one_line(exc)
+        logging.getLogger(__name__).debug("case failed:\n%s", traceback.format_exc())
+    return {
+        "status": status,
+        "feasible": feasible,
+        "reason": reason,
+        "metrics": metrics,
+        "seconds": time.perf_counter() - start,
+    }
+
+
+def solve_chunk(chunk: list[tuple[str, Scenario, Scenario]]) -> list[dict[str, Any]]:
+    """Worker task: solve (case_id, scenario, representative) triples, rows in order."""
+    out = []
+    for cid, scenario, rep in chunk:
+        row = solve_case(scenario, rep)
+        row["case_id"] = cid
+        out.append(row)
+    return out
+
+
+def flatten(summary: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested summary -> dotted keys; lists become comma-separated text."""
+    out: dict[str, Any] = {}
+    for key, value in summary.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{name}."))
+        elif isinstance(value, (list, tuple)):
+            out[name] = ",".join(str(v) for v in value)
+        elif value is None or isinstance(value, (bool, int, float, str)):
+            out[name] = value
+        else:
+            out[name] = float(value)
+    return out
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}"[:500]
+
+
+# --- the client side ------------------------------------------------------------------
+
+
+def representatives(cases: tuple[Case, ...]) -> list[Scenario]:
+    """For each case, the sweep's first case of the same structure (its scenario)."""
+    first: dict[Any, Scenario] = {}
+    out = []
+    for c in cases:
+        key = structure_key(c.scenario)
+        out.append(first.setdefault(key, c.scenario))
+    return out
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | Path,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    csv: bool = False,
+    progress: bool = True,
+    chunk: int | None = None,
+    retry_errors: bool = False,
+    on_progress: Callable[[int, int, int], None] | None = None,
+) -> SweepReport:
+    """Run (or resume) a sweep into folder ``out``.
+
+    Args:
+        spec: the validated sweep.
+        out: results folder (created; a folder holding a journal is resumed).
+        scheduler: address of a running Dask scheduler, ``tcp://host:port``; None for a
+            LocalCluster of ``workers`` processes (default: this machine's cores).
+        csv: also write ``results.csv``.
+        progress: show a Rich progress bar on stderr.
+        chunk: cases per Dask task (default: small enough to keep every worker busy,
+            at most 8; a kill loses at most the chunks in flight).
+        retry_errors: run again the cases whose row says ``status = "error"``.
+        on_progress: called with (done, failed, total) after each chunk.
+
+    Returns:
+        :class:`SweepReport`.
+
+    Raises:
+        InputError: a bad spec or case (before anything runs), both ``scheduler`` and
+        ``workers``, an unreachable scheduler (within ~10 s), a folder in use.
+    """
+    t0 = time.perf_counter()
+    if scheduler is not None and workers is not None:
+        raise InputError("--workers: not with --scheduler (the scheduler has its workers)")
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers: must be >= 1, got {workers}")
+    if chunk is not None and chunk < 1:
+        raise InputError(f"--chunk: must be >= 1, got {chunk}")
+    expansion = expand(spec)
+    cases = expansion.cases
+    reps = representatives(cases)
+    folder = Path(out)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"--out: {folder} is a file, not a folder")
+    with Journal(folder) as journal:
+        (folder / "sweep.toml").write_text(spec.text)
+        done = {
+            cid for cid, r in journal.rows.items() if not (retry_errors and r["status"] == "error")
+        }
+        pending = [(c, rep) for c, rep in zip(cases, reps) if c.case_id not in done]
+        skipped = len(cases) - len(pending)
+        compute_s, used = 0.0, 0
+        if pending:
+            with _client(scheduler, workers) as client:
+                used = len(client.scheduler_info().get("workers", {}))
+                compute_s = _dispatch(
+                    client, pending, journal, cases, chunk, used, progress, on_progress
+                )
+        rows = journal.rows
+        table = results_table(cases, rows, spec.varied_keys)
+        paths = write_table(folder, table, csv=csv)
+    failed = sum(not rows[c.case_id]["feasible"] for c in cases)
+    return SweepReport(
+        folder=folder,
+        cases=len(cases),
+        skipped=skipped,
+        ran=len(pending),
+        failed=failed,
+        duplicates=expansion.duplicates,
+        elapsed_s=time.perf_counter() - t0,
+        compute_s=compute_s,
+        workers=used,
+        paths=tuple(paths),
+    )
+
+
+def _dispatch(
+    client: Any,
+    pending: list[tuple[Case, Scenario]],
+    journal: Journal,
+    cases: tuple[Case, ...],
+    chunk: int | None,
+    workers: int,
+    progress: bool,
+    on_progress: Callable[[int, int, int], None] | None,
+) -> float:
+    from distributed import as_completed
+
+    size = chunk or max(1, min(8, len(pending) // max(1, 4 * workers)))
+    chunks = [pending[i : i + size] for i in range(0, len(pending), size)]
+    ids = {c.case_id for c in cases}
+    done = sum(cid in ids for cid in journal.rows)
+    failed = sum(not r["feasible"] for cid, r in journal.rows.items() if cid in ids)
+    total = len(cases)
+    start = time.perf_counter()
+    futures = [
+        client.submit(
+            solve_chunk,
+            [(c.case_id, c.scenario, rep) for c, rep in part],
+            key=f"sitstand-case-{part[0][0].case_id}-{len(part)}",
+            pure=False,
+            retries=1,
+        )
+        for part in chunks
+    ]
+    by_future = dict(zip((f.key for f in futures), chunks))
+    ran = 0
+    with _progress(progress, total, done, failed) as update:
+        for future in as_completed(futures):
+            try:
+                rows = future.result()
+            except Exception as exc:  # the worker died (twice) or the task was lost
+                rows = [
+                    {"case_id": c.case_id, "status": "error", "feasible": False,
+                     "reason": f"worker: {_one_line(exc)}", "metrics": {}, "seconds": 0.0}
+                    for c, _ in by_future[future.key]
+                ]
+            journal.append(rows)
+            ran += len(rows)
+            done += len(rows)
+            failed += sum(not r["feasible"] for r in rows)
+            update(done, failed, ran / max(time.perf_counter() - start, 1e-9))
+            if on_progress is not None:
+                on_progress(done, failed, total)
+    return time.perf_counter() - start
+
+
+@contextmanager
+def _progress(enabled: bool, total: int, done: int, failed: int) -> Iterator[Any]:
+    if not enabled:
+        yield lambda *a: None
+        return
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    with Progress(
+        TextColumn("sweep"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("failed {task.fields[failed]}"),
+        TextColumn("{task.fields[rate]:.1f} cases/s"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+    ) as bar:
+        task = bar.add_task("sweep", total=total, completed=done, failed=failed, rate=0.0)
+
+        def update(done: int, failed: int, rate: float) -> None:
+            bar.update(task, completed=done, failed=failed, rate=rate)
+
+        yield update
+
+
+def default_workers() -> int:
+    """This machine's cores available to this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextmanager
+def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    from distributed import Client, LocalCluster
+
+    if scheduler is None:
+        n = workers or default_workers()
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        try:
+            with Client(cluster) as client:
+                yield client
+        finally:
+            cluster.close()
+        return
+    if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://", "ws://", "wss://")):
+        raise InputError(f"--scheduler: {scheduler!r}: give an address like tcp://host:8786")
+    try:
+        client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(f"--scheduler: cannot reach {scheduler}: {_one_line(exc)}") from None
+    try:
+        try:
+            client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        except (TimeoutError, OSError):
+            raise InputError(
+                f"--scheduler: {scheduler} has no workers (none joined within {WORKER_WAIT_S:g} s)"
+            ) from None
+        yield client
+    finally:
+        client.close()
+
+
+# --- the table ------------------------------------------------------------------------
+
+
+def results_table(
+    cases: tuple[Case, ...], rows: dict[str, dict[str, Any]], varied: tuple[str, ...]
+) -> pa.Table:
+    """One row per case that has finished, sorted by case index (see the module docs)."""
+    finished = [(c, rows[c.case_id]) for c in cases if c.case_id in rows]
+    metric_names: dict[str, None] = {}
+    for _, r in finished:
+        for k in r["metrics"]:
+            metric_names.setdefault(k, None)
+    columns: dict[str, list[Any]] = {
+        "case_index": [c.index for c, _ in finished],
+        "case_id": [c.case_id for c, _ in finished],
+        "status": [r["status"] for _, r in finished],
+        "feasible": [bool(r["feasible"]) for _, r in finished],
+        "reason": [r["reason"] for _, r in finished],
+    }
+    for key in varied:
+        columns[key] = [c.values.get(key) for c, _ in finished]
+    for name in metric_names:
+        column = f"result.{name}" if name in columns else name
+        columns[column] = [r["metrics"].get(name) for _, r in finished]
+    arrays = {name: _array(values) for name, values in columns.items()}
+    return pa.table(arrays)
+
+
+def _array(values: list[Any]) -> pa.Array:
+    kinds = {type(v) for v in values if v is not None}
+    if kinds == {int} or kinds == {bool}:
+        return pa.array(values)
+    if kinds and kinds <= {int, float}:
+        return pa.array([None if v is None else float(v) for v in values], type=pa.float64())
+    if kinds and not kinds <= {str}:
+        return pa.array([None if v is None else str(v) for v in values], type=pa.string())
+    return pa.array(values)
