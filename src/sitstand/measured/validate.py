@@ -382,10 +382,11 @@ def _figure(path: Path, comps: Sequence[CurveComparison], title: str, ylabel: st
     from matplotlib.figure import Figure
 
     rows = len(comps)
-    height = 0.95 + 2.2 * rows
+    top = 0.45 + 0.22 * (title.count("\n") + 1)  # inches for the title and first axis title
+    height = top + 0.55 + 2.2 * rows
     fig = Figure(figsize=(7.0, height), dpi=100)
     FigureCanvasAgg(fig)
-    fig.subplots_adjust(left=0.12, right=0.98, top=1 - 0.75 / height, bottom=0.55 / height,
+    fig.subplots_adjust(left=0.12, right=0.98, top=1 - top / height, bottom=0.55 / height,
                         hspace=0.35)
     axes = fig.subplots(rows, 1, squeeze=False, sharex=True).ravel()
     for ax, c in zip(axes, comps, strict=True):
