@@ -1,0 +1,57 @@
+"""Re-run the configurations behind docs/validation.md ("The study's claims") and print
+the numbers as Markdown. Run: ``.venv/bin/python scripts/study_claims.py``."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from sitstand.cli.predict import comparison_pair
+from sitstand.scenarios.predict import comparison, prepare
+from sitstand.scenarios.scenario import load_scenario
+
+G = 9.81
+
+
+def run(label: str, unaided, aided) -> None:
+    u = prepare(unaided).predict()
+    a = prepare(aided).predict()
+    c = comparison(u, a)
+    s = a.summary
+    mass = aided.subject.mass_kg
+    print(f"| {label} | {u.summary['solver']['status']}/{s['solver']['status']} "
+          f"| {u.summary['peak_abs_torque_Nm']['knee']:.0f} → {s['peak_abs_torque_Nm']['knee']:.0f} "
+          f"({-c['knee_peak_reduction_pct']:+.0f} %) "
+          f"| {u.summary['peak_abs_torque_Nm']['hip']:.0f} → {s['peak_abs_torque_Nm']['hip']:.0f} "
+          f"({-c['hip_peak_reduction_pct']:+.0f} %) "
+          f"| {u.summary['peak_abs_torque_Nm']['ankle']:.0f} → {s['peak_abs_torque_Nm']['ankle']:.0f} "
+          f"| {c['any_joint_peak_higher_with_device']} "
+          f"| {s['min_device_force_N']:.0f} … {s['peak_device_force_N']:.0f} "
+          f"| {s['device_peak_body_weight_share']:.0%} "
+          f"| {s['tip_grf_x_abs_max_N']:.0f} N ({s['tip_grf_x_abs_max_N'] / G:.1f} kg) "
+          f"| {s['required_friction']:.2f} "
+          f"| {s['device_ground_x_m']:.2f} "
+          f"| {u.summary['com_x_m']['min']:.3f} … {u.summary['com_x_m']['max']:.3f} |",
+          flush=True)
+
+
+def main() -> None:
+    print("| configuration | status (unaided/aided) | knee peak N·m | hip peak N·m | ankle peak N·m "
+          "| any joint higher | device force N | tip peak share of body weight "
+          "| tip max horizontal | tip friction needed | ground point m | unaided CoM x m |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    u, a = comparison_pair("study", None)
+    run("study's aided model (push ≤ 400 N, Table 4.2, T = 5 s, ankle passive)", u, a)
+    literal = replace(a, name="aided-free", device=replace(a.device, force="free"))
+    run("the same, taken literally (device force free)", u, literal)
+    u, a = comparison_pair("spring", None)
+    run("spring co-designed with the motion (Table 3.2, T = 2 s, ankle actuated)", u, a)
+    for x in (0.25, 0.40):
+        fixed = replace(a, name=f"spring-at-{x}",
+                        device=replace(a.device, ground_x_m=x, ground_x_range_m=None))
+        run(f"spring co-designed, tip fixed {x:.2f} m in front of the ankle", u, fixed)
+    unaided = load_scenario("unaided")
+    print(f"\nunaided preset: T = {unaided.duration_s} s")
+
+
+if __name__ == "__main__":
+    main()
