@@ -149,3 +149,19 @@ def test_a_weak_knee_is_a_torque_limit_that_holds_or_fails_with_a_status() -> No
     impossible = replace(base, limits=replace(base.limits, torque_max={"knee": 20.0}))
     q = pr.predict(impossible, starts=1)
     assert not q.success and q.summary["solver"]["status"] != "solved"
+
+
+def test_a_rebuilt_and_a_re_solved_scenario_agree_for_another_task() -> None:
+    """Another boundary and duration re-solve the same build: identical to a fresh build."""
+    base = load_scenario("unaided")
+    other = replace(
+        base,
+        duration_s=1.3,
+        boundary=replace(base.boundary, q_start=np.radians([70.0, 100.0, -100.0])),
+    )
+    again = predictor("unaided").predict(other, starts=1)
+    fresh = prepare(other).predict(starts=1)
+    assert again.trajectory["time_s"][-1] == pytest.approx(1.3)
+    assert np.degrees(again.trajectory["knee_q_rad"][0]) == pytest.approx(100.0)
+    for key in ("knee_q_rad", "knee_tau_Nm", "feet_grf_y_N"):
+        assert again.trajectory[key] == pytest.approx(fresh.trajectory[key], rel=1e-6, abs=1e-6)

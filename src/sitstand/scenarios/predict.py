@@ -49,24 +49,27 @@ class Predictor:
     ) -> Prediction:
         """Solve for ``scenario`` (default: the one built for) from its seeded starts."""
         sc = scenario or self.scenario
-        parameters = parameters_for(sc)
+        # Everything that may differ from the built scenario goes to every call: the
+        # subject's numbers, the boundary values and the duration (or its bounds).
+        numbers: dict[str, Any] = {
+            "parameters": parameters_for(sc),
+            "boundary": _boundary(sc),
+            "duration": _duration(sc) if sc.duration_range_s else sc.duration_s,
+        }
         n_starts = sc.starts if starts is None else starts
         start = time.perf_counter()
-        first = self.compiled.solve(parameters=parameters, boundary=_boundary(sc))
+        first = self.compiled.solve(**numbers)
         results = [first]
         if n_starts > 1:
             runs = multistart(
-                self.compiled,
-                starts=n_starts - 1,
-                seed=sc.seed,
-                processes=processes,
-                parameters=parameters,
-                boundary=_boundary(sc),
+                self.compiled, starts=n_starts - 1, seed=sc.seed, processes=processes, **numbers
             )
             results += runs.results
         best = _best(results)
         wall = time.perf_counter() - start
-        dense = self.compiled.resample(best, samples=DENSE_SAMPLES, parameters=parameters)
+        P = self.compiled.arguments(**numbers)["p"]
+        times = np.linspace(0.0, 1.0, DENSE_SAMPLES)
+        dense = self.compiled.evaluate(np.asarray(best.x, dtype=float), P, times)
         trajectory = _trajectory(sc, self.model, dense)
         summary = _summary(sc, self.model, best, results, trajectory, self.build_time_s, wall)
         return Prediction(sc, best, results, trajectory, summary)
@@ -100,10 +103,6 @@ def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
     start = time.perf_counter()
     model = scenario_model(scenario)
     criteria = [criterion(name, weight) for name, weight in scenario.criterion.items()]
-    if scenario.duration_range_s is None:
-        duration = Duration.fixed(scenario.duration_s)
-    else:
-        duration = Duration.free(*scenario.duration_range_s, initial=scenario.duration_s)
     problem = Problem(
         signals=model.signals,
         boundary=_boundary(scenario),
@@ -111,7 +110,7 @@ def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
         upper=scenario.limits.q_max,
         segments=scenario.segments,
         samples=scenario.samples,
-        duration=duration,
+        duration=_duration(scenario),
         criteria=criteria,
         constraints=list(model.constraints),
         design=list(model.design),
@@ -137,6 +136,12 @@ def _boundary(scenario: Scenario) -> BoundaryConditions:
     return BoundaryConditions(
         q_start=b.q_start, q_end=b.q_end, qd_start=b.qd_start, qd_end=b.qd_end
     )
+
+
+def _duration(scenario: Scenario) -> Duration:
+    if scenario.duration_range_s is None:
+        return Duration.fixed(scenario.duration_s)
+    return Duration.free(*scenario.duration_range_s, initial=scenario.duration_s)
 
 
 def _best(results: list[SolveResult]) -> SolveResult:
