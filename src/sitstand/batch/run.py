@@ -26,6 +26,7 @@ varied key's path is written as ``result.<key>``.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
@@ -261,6 +262,22 @@ def run_sweep(
         raise InputError(f"--out: {folder} is a file, not a folder")
     with Journal(folder) as journal:
         (folder / "sweep.toml").write_text(spec.text)
+        (folder / "sweep.json").write_text(
+            json.dumps(
+                {
+                    "source": spec.source,
+                    "scenario": spec.scenario,
+                    "sampling": spec.sampling,
+                    "seed": spec.seed,
+                    "cases": len(cases),
+                    "varied": list(spec.varied_keys),
+                    "set": spec.set,
+                    "normal_torque_Nm": spec.normal_torque_Nm,
+                    "normal_torque_Nm_per_kg": spec.normal_torque_Nm_per_kg,
+                },
+                indent=2,
+            )
+        )
         done = {
             cid for cid, r in journal.rows.items() if not (retry_errors and r["status"] == "error")
         }

@@ -302,6 +302,13 @@ def parse_spec(
         bases=bases,
         text=text,
     )
+    if not any(b.scenario.model == "human-device" for b in bases.values()):
+        for key in [*fixed, *(v.key for v in vary)]:
+            if KEYS[key].device:
+                raise InputError(
+                    f"{s}: {key}: no scenario of this sweep has the device "
+                    f"({', '.join(repr(r) for r in bases)})"
+                )
     _check_values(spec)
     if sampling == "grid" and cases is not None:
         size = math.prod(len(grid_values(v)) for v in spec.vary)
