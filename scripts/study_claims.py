@@ -12,33 +12,48 @@ from sitstand.scenarios.scenario import load_scenario
 G = 9.81
 
 
+def _effort(prediction, joints) -> float:
+    """The unaided run's effort over the aided run's effort joints (like for like)."""
+    import numpy as np
+
+    t = prediction.trajectory
+    return float(np.trapezoid(sum(t[f"{j}_tau_Nm"] ** 2 for j in joints), t["time_s"]))
+
+
 def run(label: str, unaided, aided) -> None:
     u = prepare(unaided).predict()
     a = prepare(aided).predict()
     c = comparison(u, a)
     s = a.summary
-    mass = aided.subject.mass_kg
-    print(f"| {label} | {u.summary['solver']['status']}/{s['solver']['status']} "
-          f"| {u.summary['peak_abs_torque_Nm']['knee']:.0f} → {s['peak_abs_torque_Nm']['knee']:.0f} "
-          f"({-c['knee_peak_reduction_pct']:+.0f} %) "
-          f"| {u.summary['peak_abs_torque_Nm']['hip']:.0f} → {s['peak_abs_torque_Nm']['hip']:.0f} "
-          f"({-c['hip_peak_reduction_pct']:+.0f} %) "
-          f"| {u.summary['peak_abs_torque_Nm']['ankle']:.0f} → {s['peak_abs_torque_Nm']['ankle']:.0f} "
-          f"| {c['any_joint_peak_higher_with_device']} "
-          f"| {s['min_device_force_N']:.0f} … {s['peak_device_force_N']:.0f} "
-          f"| {s['device_peak_body_weight_share']:.0%} "
-          f"| {s['tip_grf_x_abs_max_N']:.0f} N ({s['tip_grf_x_abs_max_N'] / G:.1f} kg) "
-          f"| {s['required_friction']:.2f} "
-          f"| {s['device_ground_x_m']:.2f} "
-          f"| {u.summary['com_x_m']['min']:.3f} … {u.summary['com_x_m']['max']:.3f} |",
-          flush=True)
+    print(
+        f"| {label} | {u.summary['solver']['status']}/{s['solver']['status']} "
+        f"| {u.summary['peak_abs_torque_Nm']['knee']:.0f} → {s['peak_abs_torque_Nm']['knee']:.0f} "
+        f"({-c['knee_peak_reduction_pct']:+.0f} %) "
+        f"| {u.summary['peak_abs_torque_Nm']['hip']:.0f} → {s['peak_abs_torque_Nm']['hip']:.0f} "
+        f"({-c['hip_peak_reduction_pct']:+.0f} %) "
+        f"| {u.summary['peak_abs_torque_Nm']['ankle']:.0f} → "
+        f"{s['peak_abs_torque_Nm']['ankle']:.0f} "
+        f"| {c['any_joint_peak_higher_with_device']} "
+        f"| {s['min_device_force_N']:.0f} … {s['peak_device_force_N']:.0f} "
+        f"| {s['device_peak_body_weight_share']:.0%} "
+        f"| {s['tip_grf_x_abs_max_N']:.0f} N ({s['tip_grf_x_abs_max_N'] / G:.1f} kg) "
+        f"| {s['required_friction']:.2f} "
+        f"| {s['device_ground_x_m']:.2f} "
+        f"| {u.summary['com_x_m']['min']:.3f} … {u.summary['com_x_m']['max']:.3f} "
+        f"| {-c['effort_reduction_pct']:+.0f} % "
+        f"| {_effort(u, aided.effort_joints):.0f} → {s['dynamic_effort']:.0f} |",
+        flush=True,
+    )
 
 
 def main() -> None:
-    print("| configuration | status (unaided/aided) | knee peak N·m | hip peak N·m | ankle peak N·m "
-          "| any joint higher | device force N | tip peak share of body weight "
-          "| tip max horizontal | tip friction needed | ground point m | unaided CoM x m |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| configuration | status (unaided/aided) | knee peak N·m | hip peak N·m | ankle peak N·m "
+        "| any joint higher | device force N | tip peak share of body weight "
+        "| tip max horizontal | tip friction needed | ground point m | unaided CoM x m "
+        "| effort change, ankle+knee+hip | effort over the aided run's effort joints |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     u, a = comparison_pair("study", None)
     run("study's aided model (push ≤ 400 N, Table 4.2, T = 5 s, ankle passive)", u, a)
     literal = replace(a, name="aided-free", device=replace(a.device, force="free"))
@@ -46,8 +61,9 @@ def main() -> None:
     u, a = comparison_pair("spring", None)
     run("spring co-designed with the motion (Table 3.2, T = 2 s, ankle actuated)", u, a)
     for x in (0.25, 0.40):
-        fixed = replace(a, name=f"spring-at-{x}",
-                        device=replace(a.device, ground_x_m=x, ground_x_range_m=None))
+        fixed = replace(
+            a, name=f"spring-at-{x}", device=replace(a.device, ground_x_m=x, ground_x_range_m=None)
+        )
         run(f"spring co-designed, tip fixed {x:.2f} m in front of the ankle", u, fixed)
     unaided = load_scenario("unaided")
     print(f"\nunaided preset: T = {unaided.duration_s} s")
