@@ -17,10 +17,10 @@ from sitstand.cli.predict import (
 )
 from sitstand.report import write_results
 from sitstand.report.folder import check_output_folder
+from sitstand.report.prediction import run_result
 from sitstand.report.run import json_ready
 from sitstand.scenarios.design import design_device, sweep_csv
 from sitstand.scenarios.predict import comparison
-from sitstand.scenarios.results import run_result
 
 
 @cli.command()

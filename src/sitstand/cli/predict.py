@@ -23,9 +23,9 @@ from sitstand.cli import cli
 from sitstand.errors import InputError
 from sitstand.report import write_results
 from sitstand.report.folder import check_output_folder
+from sitstand.report.prediction import run_result
 from sitstand.report.run import json_ready
 from sitstand.scenarios.predict import Prediction, comparison, prepare
-from sitstand.scenarios.results import run_result
 from sitstand.scenarios.scenario import Scenario, load_scenario, load_subject_file
 
 

@@ -171,7 +171,7 @@ def _vector(value: Any, size: int, where: str) -> np.ndarray:
     return np.array([_number(v, where) for v in value])
 
 
-def dump_model(chain: Chain, extra: dict[str, Any] | None = None) -> str:
+def dump_model(chain: Chain) -> str:
     """The TOML text of a numeric chain (inverse of :func:`parse_model`)."""
 
     def num(x: Any) -> str:

@@ -63,7 +63,6 @@ from sitstand.optimize import (
 )
 from sitstand.scenarios.scenario import HUMAN_JOINTS, Boundary, Scenario
 
-DEVICE_JOINTS = ("shoulder", "device")
 _NO_BOUNDARY = Boundary(*(np.zeros(3) for _ in range(4)))
 
 

@@ -1,4 +1,6 @@
-"""A prediction as the results folder sees it (:class:`sitstand.report.RunResult`)."""
+"""A prediction as the results folder sees it (:class:`sitstand.report.RunResult`).
+
+Here rather than in ``scenarios`` because the report is the layer above the predictions."""
 
 from __future__ import annotations
 
