@@ -165,3 +165,12 @@ def test_a_rebuilt_and_a_re_solved_scenario_agree_for_another_task() -> None:
     assert np.degrees(again.trajectory["knee_q_rad"][0]) == pytest.approx(100.0)
     for key in ("knee_q_rad", "knee_tau_Nm", "feet_grf_y_N"):
         assert again.trajectory[key] == pytest.approx(fresh.trajectory[key], rel=1e-6, abs=1e-6)
+
+
+def test_a_ground_point_the_device_cannot_reach_is_refused_before_building() -> None:
+    from sitstand.errors import InputError
+
+    aided = load_scenario("aided")
+    far = replace(aided, device=replace(aided.device, ground_x_m=3.0))
+    with pytest.raises(InputError, match="boundary.q_start_deg: the device cannot reach"):
+        prepare(far)

@@ -49,9 +49,10 @@ import numpy as np
 from sitstand.body.human import Subject, ThreeLinkBody, human_chain, three_link_body
 from sitstand.dynamics.constrained import cut_open_newton_euler
 from sitstand.dynamics.newton_euler import rnea
+from sitstand.errors import InputError
 from sitstand.mechanism.chain import parameter_vector, symbolic_copy
 from sitstand.mechanism.human_device import DeviceParts, human_device_loop
-from sitstand.mechanism.kinematics import centre_of_mass
+from sitstand.mechanism.kinematics import centre_of_mass, forward_kinematics
 from sitstand.mechanism.loop import ClosedChain, closed_parameter_vector, symbolic_closed_copy
 from sitstand.mechanism.loop_solve import closed_form_expression
 from sitstand.optimize import (
@@ -106,6 +107,7 @@ def scenario_model(scenario: Scenario) -> ScenarioModel:
         closed = None
         design: tuple[DesignVariable, ...] = ()
     else:
+        check_reach(scenario, body)
         signals, values, closed, design = _aided_signals(scenario, body)
     constraints = _constraints(scenario, closed)
     # Exact zeros of the planar chain (twists, off-axis inertia, gravity's x and z) are
@@ -197,6 +199,30 @@ def _unaided_signals(scenario: Scenario, body: ThreeLinkBody) -> tuple[ca.Functi
         ["tau", "tau_human", "torque_use", "grf", "ground_moment", "com"],
     )
     return function, parameters_for(scenario)
+
+
+def check_reach(scenario: Scenario, body: ThreeLinkBody) -> None:
+    """Refuse, before anything is built, a device that cannot reach its ground point from
+    the start or end pose (the loop could not close there).
+
+    Raises:
+        InputError naming the pose and the device's reachable range.
+    """
+    device = scenario.device
+    assert device is not None
+    parts = device_parts(scenario)
+    chain = human_chain(body)
+    grounds = device.ground_x_range_m or (device.ground_x_m, device.ground_x_m)
+    for label, q in (("q_start_deg", scenario.boundary.q_start),
+                     ("q_end_deg", scenario.boundary.q_end)):
+        shoulder = np.array(forward_kinematics(chain, q)[-1].p).ravel()[:2]
+        lengths = [float(np.hypot(x - shoulder[0], shoulder[1])) for x in grounds]
+        if max(lengths) < parts.min_length_m or min(lengths) > parts.max_length_m:
+            raise InputError(
+                f"{scenario.name}: boundary.{label}: the device cannot reach its ground point "
+                f"from this pose (needs {min(lengths):.3f} m; its length range is "
+                f"{parts.min_length_m}-{parts.max_length_m} m)"
+            )
 
 
 def closed_chain(scenario: Scenario, body: ThreeLinkBody) -> ClosedChain:
