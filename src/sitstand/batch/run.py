@@ -49,7 +49,7 @@ from sitstand.scenarios import predict as predict_module
 from sitstand.scenarios.scenario import Scenario
 
 SUCCESS = ("solved", "acceptable")
-CONNECT_TIMEOUT_S = 5.0
+CONNECT_TIMEOUT_S = 4.0
 WORKER_WAIT_S = 10.0
 TIMING_KEYS = {"solver.solve_time_s", "solver.build_time_s", "solver.wall_time_s"}
 """Summary keys left out of the rows: timings differ between runs of the same case."""
@@ -173,10 +173,17 @@ def solve_case(
 
 def solve_chunk(chunk: list[tuple[str, Scenario, Scenario]]) -> list[dict[str, Any]]:
     """Worker task: solve (case_id, scenario, representative) triples, rows in order."""
+    try:
+        from distributed import get_worker
+
+        worker = str(get_worker().name)
+    except (ImportError, ValueError):  # not inside a Dask worker
+        worker = ""
     out = []
     for cid, scenario, rep in chunk:
         row = solve_case(scenario, rep)
         row["case_id"] = cid
+        row["worker"] = worker
         out.append(row)
     return out
 
