@@ -120,3 +120,30 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], message: str, tmp_pat
 def test_unwritable_output_is_refused_before_solving(tmp_path: Path) -> None:
     result = run("predict", "--out", "/proc/sitstand-cannot-write-here")
     assert result.returncode == 2 and "Traceback" not in result.stderr
+
+
+def test_design_sizes_the_spring_and_sweeps(tmp_path: Path) -> None:
+    out = tmp_path / "d"
+    result = run(
+        "design",
+        "--out",
+        str(out),
+        "--starts",
+        "1",
+        "--frames",
+        "4",
+        "--ground-points",
+        "0.2,0.3",
+        "--stiffness-factors",
+        "1",
+    )
+    assert result.returncode == 0, result.stderr
+    assert "spring: k =" in result.stdout and "needs friction" in result.stdout
+    record = json.loads((out / "design.json").read_text())
+    spring = record["design"]["spring"]
+    assert spring["stroke_m"] > 0 and spring["energy_J"] > 0
+    assert spring["locking_length_m"] >= spring["shortest_length_m"]
+    sweep = record["design"]["sweep"]
+    assert [p["ground_x_m"] for p in sweep] == [0.2, 0.3]
+    assert all(p["status"] == "solved" for p in sweep)
+    assert (out / "design_sweep.csv").read_text().count("\n") == 3

@@ -13,7 +13,6 @@ from sitstand.cli.predict import (
     finish,
     solver_log,
     subject_options,
-    with_subject,
 )
 from sitstand.report import write_results
 from sitstand.report.folder import check_output_folder
@@ -75,12 +74,11 @@ def design(
     unaided, aided = comparison_pair("spring", scenario_file)
     if aided.device is None or aided.device.force != "spring":
         raise InputError(f"--scenario: {aided.name}: design needs a device with force = 'spring'")
-    unaided = with_subject(unaided, subject_file, mass, height, sex)
-    aided = with_subject(aided, subject_file, mass, height, sex)
     out = check_output_folder(out_dir, overwrite)
     reporter = Reporter(quiet or as_json)
-    without = reporter.solve(unaided, starts)
-    with_device = reporter.solve(aided, starts)
+    without, with_device = reporter.solve_pair(
+        unaided, aided, starts, subject_file, mass, height, sex
+    )
     result = design_device(
         with_device,
         without.summary["peak_abs_torque_Nm"]["knee"],

@@ -107,6 +107,23 @@ class Reporter:
         )
         return prediction
 
+    def solve_pair(
+        self,
+        unaided: Scenario,
+        aided: Scenario,
+        starts: int | None,
+        subject_file: str | None,
+        mass: float | None,
+        height: float | None,
+        sex: str | None,
+    ) -> tuple[Prediction, Prediction]:
+        """Both rises of a comparison, for the same subject (the command's options)."""
+        subject = with_subject(unaided, subject_file, mass, height, sex).subject
+        return (
+            self.solve(unaided.with_subject(subject), starts),
+            self.solve(aided.with_subject(subject), starts),
+        )
+
 
 def solver_log(predictions: list[Prediction]) -> str:
     lines = []
@@ -237,12 +254,11 @@ def compare(
       sitstand compare --device study --out out/compare-study
     """
     unaided, aided = comparison_pair(device, scenario_file)
-    unaided = with_subject(unaided, subject_file, mass, height, sex)
-    aided = with_subject(aided, subject_file, mass, height, sex)
     out = check_output_folder(out_dir, overwrite)
     reporter = Reporter(quiet or as_json)
-    without = reporter.solve(unaided, starts)
-    with_device = reporter.solve(aided, starts)
+    without, with_device = reporter.solve_pair(
+        unaided, aided, starts, subject_file, mass, height, sex
+    )
     result = comparison(without, with_device)
     runs = {"unaided": run_result(without, "unaided"), "aided": run_result(with_device, "aided")}
     summary = {
