@@ -243,7 +243,8 @@ def run_sweep(
         csv: also write ``results.csv``.
         progress: show a Rich progress bar on stderr.
         chunk: cases per Dask task (default: small enough to keep every worker busy,
-            at most 8; a kill loses at most the chunks in flight).
+            at most 8, at least 16 chunks per worker; a kill loses at most the chunks in
+            flight).
         retry_errors: run again the cases whose row says ``status = "error"``.
         on_progress: called with (done, failed, total) after each chunk.
 
@@ -327,7 +328,9 @@ def _dispatch(
 ) -> float:
     from distributed import as_completed
 
-    size = chunk or max(1, min(8, len(pending) // max(1, 4 * workers)))
+    # Small chunks amortise the per-task overhead of quick cases; at least 16 chunks per
+    # worker keep the tail (one worker busy, the others done) short.
+    size = chunk or max(1, min(8, len(pending) // max(1, 16 * workers)))
     chunks = [pending[i : i + size] for i in range(0, len(pending), size)]
     ids = {c.case_id for c in cases}
     done = sum(cid in ids for cid in journal.rows)
@@ -412,14 +415,19 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     if scheduler is None:
+        import dask
+
         n = workers or default_workers()
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
+        # The workers' statistical profiler samples every thread's stack every 10 ms:
+        # nobody reads it here, and it competes with the solves for the GIL.
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
         try:
             with Client(cluster) as client:
                 yield client
