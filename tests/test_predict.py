@@ -174,3 +174,14 @@ def test_a_ground_point_the_device_cannot_reach_is_refused_before_building() -> 
     far = replace(aided, device=replace(aided.device, ground_x_m=3.0))
     with pytest.raises(InputError, match="boundary.q_start_deg: the device cannot reach"):
         prepare(far)
+
+
+def test_structure_key_ignores_parameters_and_sees_structure() -> None:
+    spring = load_scenario("aided-spring")
+    fixed = replace(
+        spring, device=replace(spring.device, ground_x_range_m=None, stiffness_N_m=800.0)
+    )
+    stiffer = replace(fixed, device=replace(fixed.device, stiffness_N_m=1600.0, ground_x_m=0.3))
+    assert structure_key(fixed) == structure_key(replace(stiffer, source_text="# other file"))
+    assert structure_key(fixed) != structure_key(spring)
+    assert structure_key(spring) != structure_key(replace(spring, samples=50))

@@ -19,7 +19,7 @@ the tip's ground force λ is found from the joints whose generalised force is *k
   torque and the device joint carries the spring's push ``k (L0 − d5)`` → a 2×2 system
   that is singular only at d5 = 0.
 
-The human's design variables of a co-design (spring stiffness, free length, the tip's
+The design variables of a co-design (spring stiffness, free length, the tip's
 ground point) enter through the input ``z``; the subject's and device's numbers through
 ``p`` (NLP parameters: a new subject re-solves without rebuilding).
 
@@ -27,6 +27,7 @@ Signals (column vectors):
 
 ``tau``            torques of ``effort_joints`` (the criterion's signal), N·m
 ``tau_human``      generalised forces at ankle, knee, hip (0 where passive), N·m
+``torque_use``     tau_human over each joint's torque capacity (a parameter), 1
 ``grf``            ground force on the feet (x, y), N (ankle reaction + feet weight)
 ``ground_moment``  ground moment on the feet about the ankle, N·m (CoP = this / grf_y)
 ``com``            centre of mass of the links (x, y), m
@@ -155,14 +156,18 @@ def structure_key(scenario: Scenario) -> str:
     """What fixes a built problem: scenarios with equal keys re-solve one build.
 
     The subject, the boundary values, the torque capacities' values, a fixed ground point
-    of the device, the seed and the number of starts are parameters; all else is structure.
+    or stiffness of the device, the seed and the number of starts are parameters; all else
+    is structure.
     """
     device = scenario.device
     if device is not None and device.ground_x_range_m is None:
         device = replace(device, ground_x_m=0.0)
+    if device is not None and device.stiffness_N_m is not None:
+        device = replace(device, stiffness_N_m=0.0)
     canonical = replace(
         scenario,
         name="",
+        source_text="",
         subject=Subject(),
         boundary=_NO_BOUNDARY,
         device=device,
@@ -213,8 +218,10 @@ def check_reach(scenario: Scenario, body: ThreeLinkBody) -> None:
     parts = device_parts(scenario)
     chain = human_chain(body)
     grounds = device.ground_x_range_m or (device.ground_x_m, device.ground_x_m)
-    for label, q in (("q_start_deg", scenario.boundary.q_start),
-                     ("q_end_deg", scenario.boundary.q_end)):
+    for label, q in (
+        ("q_start_deg", scenario.boundary.q_start),
+        ("q_end_deg", scenario.boundary.q_end),
+    ):
         shoulder = np.array(forward_kinematics(chain, q)[-1].p).ravel()[:2]
         lengths = [float(np.hypot(x - shoulder[0], shoulder[1])) for x in grounds]
         if max(lengths) < parts.min_length_m or min(lengths) > parts.max_length_m:
