@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import click
 
 from sitstand.cli import cli
 from sitstand.cli.predict import (
+    Common,
     Reporter,
     comparison_pair,
     finish,
@@ -43,19 +45,7 @@ from sitstand.scenarios.predict import comparison
 )
 @subject_options
 def design(
-    scenario_file: str | None,
-    ground_points: str,
-    stiffness_factors: str,
-    subject_file: str | None,
-    mass: float | None,
-    height: float | None,
-    sex: str | None,
-    out_dir: str,
-    overwrite: bool,
-    starts: int | None,
-    frames: int,
-    quiet: bool,
-    as_json: bool,
+    scenario_file: str | None, ground_points: str, stiffness_factors: str, **options: Any
 ) -> None:
     """Size the spring (stiffness, preload, free length, stroke, energy, locking length),
     check the tip's friction and load share, and sweep ground point and stiffness.
@@ -74,11 +64,10 @@ def design(
     unaided, aided = comparison_pair("spring", scenario_file)
     if aided.device is None or aided.device.force != "spring":
         raise InputError(f"--scenario: {aided.name}: design needs a device with force = 'spring'")
-    out = check_output_folder(out_dir, overwrite)
-    reporter = Reporter(quiet or as_json)
-    without, with_device = reporter.solve_pair(
-        unaided, aided, starts, subject_file, mass, height, sex
-    )
+    o = Common(**options)
+    out = check_output_folder(o.out_dir, o.overwrite)
+    reporter = Reporter(o.quiet or o.as_json)
+    without, with_device = reporter.solve_pair(unaided, aided, o)
     result = design_device(
         with_device,
         without.summary["peak_abs_torque_Nm"]["knee"],
@@ -98,9 +87,9 @@ def design(
     write_results(
         out,
         runs,
-        overwrite=overwrite,
+        overwrite=o.overwrite,
         comparison=record["comparison"],
-        frames=frames,
+        frames=o.frames,
         solver_log=solver_log([without, with_device]),
         progress=reporter.step,
         summary=summary,
@@ -109,7 +98,7 @@ def design(
             "design_sweep.csv": sweep_csv(result.sweep),
         },
     )
-    if not (quiet or as_json):
+    if not (o.quiet or o.as_json):
         s, t = result.spring, result.tip
         click.echo(
             f"spring: k = {s.stiffness_N_m:.0f} N/m, preload {s.preload_N:.0f} N, free "
@@ -122,7 +111,7 @@ def design(
             f"{'holds' if t.holds else 'SLIPS'})"
         )
     ok = without.success and with_device.success
-    if as_json:
+    if o.as_json:
         click.echo(json.dumps(record, indent=2))
     failed = without if not without.success else with_device
-    finish(out, failed.summary, ok, quiet or as_json, False)
+    finish(out, failed.summary, ok, o.quiet or o.as_json, False)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +61,25 @@ def subject_options(function: Callable[..., Any]) -> Callable[..., Any]:
     return function
 
 
+@dataclass(frozen=True)
+class Common:
+    """The shared options of predict, compare and design (see :func:`subject_options`)."""
+
+    subject_file: str | None
+    mass: float | None
+    height: float | None
+    sex: str | None
+    out_dir: str
+    overwrite: bool
+    starts: int | None
+    frames: int
+    quiet: bool
+    as_json: bool
+
+    def subject_of(self, scenario: Scenario) -> Scenario:
+        return with_subject(scenario, self.subject_file, self.mass, self.height, self.sex)
+
+
 def with_subject(
     scenario: Scenario,
     subject_file: str | None,
@@ -108,20 +127,13 @@ class Reporter:
         return prediction
 
     def solve_pair(
-        self,
-        unaided: Scenario,
-        aided: Scenario,
-        starts: int | None,
-        subject_file: str | None,
-        mass: float | None,
-        height: float | None,
-        sex: str | None,
+        self, unaided: Scenario, aided: Scenario, options: Common
     ) -> tuple[Prediction, Prediction]:
         """Both rises of a comparison, for the same subject (the command's options)."""
-        subject = with_subject(unaided, subject_file, mass, height, sex).subject
+        subject = options.subject_of(unaided).subject
         return (
-            self.solve(unaided.with_subject(subject), starts),
-            self.solve(aided.with_subject(subject), starts),
+            self.solve(unaided.with_subject(subject), options.starts),
+            self.solve(aided.with_subject(subject), options.starts),
         )
 
 
@@ -157,38 +169,27 @@ def finish(report: Path, summary: dict[str, Any], ok: bool, quiet: bool, as_json
     help="Preset name (unaided, aided, aided-spring) or a scenario TOML file.",
 )
 @subject_options
-def predict(
-    scenario_name: str,
-    subject_file: str | None,
-    mass: float | None,
-    height: float | None,
-    sex: str | None,
-    out_dir: str,
-    overwrite: bool,
-    starts: int | None,
-    frames: int,
-    quiet: bool,
-    as_json: bool,
-) -> None:
+def predict(scenario_name: str, **options: Any) -> None:
     """Predict one rise by optimal control and write its results folder.
 
     \b
     Example:
       sitstand predict --scenario unaided --mass 82 --height 1.80 --out out/unaided
     """
-    scenario = with_subject(load_scenario(scenario_name), subject_file, mass, height, sex)
-    out = check_output_folder(out_dir, overwrite)
-    reporter = Reporter(quiet or as_json)
-    prediction = reporter.solve(scenario, starts)
+    o = Common(**options)
+    scenario = o.subject_of(load_scenario(scenario_name))
+    out = check_output_folder(o.out_dir, o.overwrite)
+    reporter = Reporter(o.quiet or o.as_json)
+    prediction = reporter.solve(scenario, o.starts)
     write_results(
         out,
         run_result(prediction),
-        overwrite=overwrite,
-        frames=frames,
+        overwrite=o.overwrite,
+        frames=o.frames,
         solver_log=solver_log([prediction]),
         progress=reporter.step,
     )
-    finish(out, prediction.summary, prediction.success, quiet, as_json)
+    finish(out, prediction.summary, prediction.success, o.quiet, o.as_json)
 
 
 def comparison_pair(device: str, scenario_file: str | None) -> tuple[Scenario, Scenario]:
@@ -229,20 +230,7 @@ def comparison_pair(device: str, scenario_file: str | None) -> tuple[Scenario, S
     help="An aided scenario file to compare instead of the preset.",
 )
 @subject_options
-def compare(
-    device: str,
-    scenario_file: str | None,
-    subject_file: str | None,
-    mass: float | None,
-    height: float | None,
-    sex: str | None,
-    out_dir: str,
-    overwrite: bool,
-    starts: int | None,
-    frames: int,
-    quiet: bool,
-    as_json: bool,
-) -> None:
+def compare(device: str, scenario_file: str | None, **options: Any) -> None:
     """Predict the same rise with and without the device and compare them.
 
     The unaided rise gets the aided scenario's boundary conditions, duration and joint
@@ -253,12 +241,11 @@ def compare(
       sitstand compare --out out/compare
       sitstand compare --device study --out out/compare-study
     """
+    o = Common(**options)
     unaided, aided = comparison_pair(device, scenario_file)
-    out = check_output_folder(out_dir, overwrite)
-    reporter = Reporter(quiet or as_json)
-    without, with_device = reporter.solve_pair(
-        unaided, aided, starts, subject_file, mass, height, sex
-    )
+    out = check_output_folder(o.out_dir, o.overwrite)
+    reporter = Reporter(o.quiet or o.as_json)
+    without, with_device = reporter.solve_pair(unaided, aided, o)
     result = comparison(without, with_device)
     runs = {"unaided": run_result(without, "unaided"), "aided": run_result(with_device, "aided")}
     summary = {
@@ -268,20 +255,20 @@ def compare(
     write_results(
         out,
         runs,
-        overwrite=overwrite,
+        overwrite=o.overwrite,
         comparison=result,
-        frames=frames,
+        frames=o.frames,
         solver_log=solver_log([without, with_device]),
         progress=reporter.step,
         summary=summary,
     )
     ok = without.success and with_device.success
-    if as_json:
+    if o.as_json:
         click.echo(json.dumps(json_ready(result), indent=2))
         if not ok:
             sys.exit(1)
         return
-    if not quiet:
+    if not o.quiet:
         for joint in ("ankle", "knee", "hip"):
             click.echo(
                 f"{joint} peak torque change with the device: "
@@ -289,4 +276,4 @@ def compare(
             )
         click.echo(f"dynamic effort change: {-result['effort_reduction_pct']:+.1f} %")
     failed = without if not without.success else with_device
-    finish(out, failed.summary, ok, quiet, False)
+    finish(out, failed.summary, ok, o.quiet, False)
