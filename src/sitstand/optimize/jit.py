@@ -11,28 +11,81 @@ structure costs the code generation and a ``dlopen``: milliseconds.
 Flags: ``-Og`` compiled the unaided problem's functions in 0.3 s against 0.7 s for
 ``-O1`` and 0.9 s for ``-O2``, and the solves were as fast (measured side by side);
 ``-O0`` solved 1.5 times slower. ``$SITSTAND_CFLAGS`` replaces the optimisation flags.
+
+Tiers: gcc's register allocation grows faster than linearly with the size of one
+straight-line function, and the six-bar's span Hessian is ~1 MB of C: 11.7 s at ``-Og``
+against 1.5 s at ``-O0`` (it then evaluates in 400 µs against 183 µs per span). A source
+above :data:`TIERED_BYTES` whose ``-Og`` library is not yet cached is therefore compiled
+at ``-O0`` (used at once), and the ``-Og`` library is compiled by a low-priority
+background process into the cache, where the next build finds it. Both tiers compute the
+same operations in the same order (no fast-math), so the numbers are the same; only
+the speed differs. ``$SITSTAND_CFLAGS`` (one set of flags for all) switches tiers off.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
+import time
 import warnings
 from pathlib import Path
 
 import casadi as ca
 
 FLAGS = ("-Og",)
+FAST_FLAGS = ("-O0",)
 REQUIRED = ("-fPIC", "-shared", "-w")
+TIERED_BYTES = 400_000
+"""C sources larger than this are compiled at :data:`FAST_FLAGS` first (see above)."""
+STALE_S = 600.0
+"""A background compilation still pending after this long is taken as dead, s."""
 
 
 def flags() -> tuple[str, ...]:
     """Compiler flags: :data:`FLAGS` (or ``$SITSTAND_CFLAGS``) and -fPIC -shared -w."""
     custom = os.environ.get("SITSTAND_CFLAGS")
     return (*(custom.split() if custom else FLAGS), *REQUIRED)
+
+
+def _library(directory: Path, stem: str, name: str, source: bytes, used: tuple[str, ...]
+             ) -> Path:
+    digest = hashlib.sha256(source + " ".join(used).encode()).hexdigest()[:24]
+    return directory / f"{stem}_{name}_{digest}.so"
+
+
+def _compile_later(cc: str, used: tuple[str, ...], source: bytes, library: Path) -> None:
+    """Compile ``source`` into ``library`` in a low-priority background process.
+
+    The source is kept beside the library until the compiler is done; a ``.pending``
+    file (created exclusively) stops a second build from starting the same compilation.
+    """
+    pending = library.with_suffix(".pending")
+    try:
+        if time.time() - pending.stat().st_mtime > STALE_S:  # a compiler that was killed
+            pending.unlink(missing_ok=True)
+    except FileNotFoundError:
+        pass
+    try:
+        fd = os.open(pending, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return
+    os.close(fd)
+    c_file = library.with_suffix(".c")
+    c_file.write_bytes(source)
+    out = library.with_suffix(f".{os.getpid()}.tmp")
+    command = " ".join(shlex.quote(a) for a in (cc, *used, str(c_file), "-o", str(out), "-lm"))
+    idle = "chrt -i 0 " if shutil.which("chrt") else ""  # run only when a core is idle
+    script = (f"{idle}nice -n 19 {command} && mv -f {shlex.quote(str(out))} "
+              f"{shlex.quote(str(library))}; rm -f {shlex.quote(str(c_file))} "
+              f"{shlex.quote(str(out))} {shlex.quote(str(pending))}")
+    # Same session on purpose: with the kernel's autogroups a new session would get a
+    # full share of the CPU whatever its niceness, and slow the build that is waiting.
+    subprocess.Popen(["sh", "-c", script], stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def cache_dir() -> Path:
@@ -76,20 +129,26 @@ def compile_functions(functions: list[ca.Function], stem: str = "sitstand") -> l
 
 def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Function]:
     used = flags()
+    tiered = "SITSTAND_CFLAGS" not in os.environ
+    fast = (*FAST_FLAGS, *REQUIRED)
     directory = cache_dir()
     libraries: list[Path] = []
     jobs: list[tuple[subprocess.Popen[bytes], Path, Path]] = []
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
         for f in functions:
             source = _source(f, tmp)
-            digest = hashlib.sha256(source + " ".join(used).encode()).hexdigest()[:24]
-            library = directory / f"{stem}_{f.name()}_{digest}.so"
+            library = _library(directory, stem, f.name(), source, used)
+            this = used
+            if tiered and len(source) > TIERED_BYTES and not library.exists():
+                _compile_later(cc, used, source, library)
+                library = _library(directory, stem, f.name(), source, fast)
+                this = fast
             libraries.append(library)
             if library.exists():
                 continue
             c_file = Path(tmp, f"{f.name()}.c")
             out = Path(tmp, library.name)
-            process = subprocess.Popen([cc, *used, str(c_file), "-o", str(out), "-lm"],
+            process = subprocess.Popen([cc, *this, str(c_file), "-o", str(out), "-lm"],
                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
             jobs.append((process, out, library))
         for process, out, library in jobs:
