@@ -15,17 +15,19 @@ Flags: ``-Og`` compiled the unaided problem's functions in 0.3 s against 0.7 s f
 Tiers: gcc's register allocation grows faster than linearly with the size of one
 straight-line function, and the six-bar's span Hessian is ~1 MB of C: 11.7 s at ``-Og``
 against 1.5 s at ``-O0`` (it then evaluates in 400 µs against 183 µs per span). A source
-above :data:`TIERED_BYTES` whose ``-Og`` library is not yet cached is therefore compiled
-at ``-O0`` (used at once), and the ``-Og`` library is compiled by a low-priority
-background process into the cache, where the next build finds it. Both tiers compute the
-same operations in the same order (no fast-math), so the numbers are the same; only
-the speed differs. ``$SITSTAND_CFLAGS`` (one set of flags for all) switches tiers off.
+above :data:`TIERED_BYTES` whose optimised library (:data:`OPTIMISED_FLAGS`) is not yet
+cached is therefore compiled at ``-O0`` (used at once), and the optimised library is
+compiled by a low-priority background process into the cache, where the next build
+finds it. The tiers compute the same operations in the same order (no fast-math, no
+fused multiply-adds), so the numbers are the same; only the speed differs.
+``$SITSTAND_CFLAGS`` (one set of flags for all) switches tiers off.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shlex
 import shutil
 import subprocess
@@ -38,6 +40,10 @@ import casadi as ca
 
 FLAGS = ("-Og",)
 FAST_FLAGS = ("-O0",)
+OPTIMISED_FLAGS = ("-O2", "-march=native", "-ffp-contract=off")
+"""The background tier: this CPU's instruction set (the six-bar's span Hessian evaluates
+in 130 µs against 172 µs at -Og); no contraction to fused multiply-adds, so the numbers
+stay those of the other tiers. The library's name includes the CPU (see :func:`_cpu`)."""
 REQUIRED = ("-fPIC", "-shared", "-w")
 TIERED_BYTES = 400_000
 """C sources larger than this are compiled at :data:`FAST_FLAGS` first (see above)."""
@@ -51,9 +57,20 @@ def flags() -> tuple[str, ...]:
     return (*(custom.split() if custom else FLAGS), *REQUIRED)
 
 
+def _cpu() -> str:
+    """This CPU's model and feature flags (what ``-march=native`` compiles for)."""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return platform.processor() or platform.machine()
+    keep = [ln for ln in lines if ln.startswith(("model name", "flags"))][:2]
+    return "\n".join(keep) or platform.machine()
+
+
 def _library(directory: Path, stem: str, name: str, source: bytes, used: tuple[str, ...]
              ) -> Path:
-    digest = hashlib.sha256(source + " ".join(used).encode()).hexdigest()[:24]
+    key = " ".join(used) + ("\n" + _cpu() if "-march=native" in used else "")
+    digest = hashlib.sha256(source + key.encode()).hexdigest()[:24]
     return directory / f"{stem}_{name}_{digest}.so"
 
 
@@ -131,6 +148,7 @@ def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Functi
     used = flags()
     tiered = "SITSTAND_CFLAGS" not in os.environ
     fast = (*FAST_FLAGS, *REQUIRED)
+    optimised = (*OPTIMISED_FLAGS, *REQUIRED)
     directory = cache_dir()
     libraries: list[Path] = []
     jobs: list[tuple[subprocess.Popen[bytes], Path, Path]] = []
@@ -139,10 +157,12 @@ def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Functi
             source = _source(f, tmp)
             library = _library(directory, stem, f.name(), source, used)
             this = used
-            if tiered and len(source) > TIERED_BYTES and not library.exists():
-                _compile_later(cc, used, source, library)
-                library = _library(directory, stem, f.name(), source, fast)
-                this = fast
+            if tiered and len(source) > TIERED_BYTES:
+                library = _library(directory, stem, f.name(), source, optimised)
+                if not library.exists():
+                    _compile_later(cc, optimised, source, library)
+                    library = _library(directory, stem, f.name(), source, fast)
+                    this = fast
             libraries.append(library)
             if library.exists():
                 continue
