@@ -243,16 +243,28 @@ def jacobian_sparsity(
 def mapped(functions: SampleFunctions, asm: Assembly) -> list[ca.Function]:
     """The per-sample functions repeated over the samples, as a flat list.
 
-    ``[value (all N), jacobian (all N), gradient and hessian per distinct span size
-    (summed over the span's samples)]``; p, T (and sigma) are shared.
+    ``[value (all N), jacobian (all N), gradient, hessian (summed over the samples of
+    a span, for the largest span)]``; p, T (and sigma) are shared. A smaller span is
+    padded to the largest with copies of its last sample carrying zero weight and zero
+    multipliers (exact zeros added to the sums): one span Hessian to compile, not one
+    per span size (it is the largest function by far: ~1 MB of C for the six-bar).
     """
     N = len(functions.first)
-    out = [_map(functions.value, N, [4, 5], [], f"sample_value_x{N}"),
-           _map(functions.jacobian, N, [4, 5], [], f"sample_jacobian_x{N}")]
-    for size in sorted({g.stop - g.start for g in asm.groups}):
-        out.append(_map(functions.gradient, size, [4, 5], [0, 1], f"span_gradient_x{size}"))
-        out.append(_map(functions.hessian, size, [4, 5, 6], [0, 1], f"span_hessian_x{size}"))
-    return out
+    size = max(g.stop - g.start for g in asm.groups)
+    return [_map(functions.value, N, [4, 5], [], f"sample_value_x{N}"),
+            _map(functions.jacobian, N, [4, 5], [], f"sample_jacobian_x{N}"),
+            _map(functions.gradient, size, [4, 5], [0, 1], f"span_gradient_x{size}"),
+            _map(functions.hessian, size, [4, 5, 6], [0, 1], f"span_hessian_x{size}")]
+
+
+def _padded(M: Any, group: slice, width: int, zero: bool = False) -> Any:
+    """Columns ``group`` of M, widened to ``width`` by its last column (or zeros)."""
+    block = M[:, group]
+    missing = width - (group.stop - group.start)
+    if missing <= 0:
+        return block
+    fill = type(M)(M.size1(), missing) if zero else ca.repmat(M[:, group.stop - 1], 1, missing)
+    return ca.horzcat(block, fill)
 
 
 def _map(f: ca.Function, count: int, shared: list[int], summed: list[int], name: str
@@ -301,9 +313,8 @@ def structured_functions(
         triu_hess_gamma_x_x``.
     """
     value_m, jac_m = compiled[0], compiled[1]
-    sizes = sorted({g.stop - g.start for g in asm.groups})
-    grad_maps = {size: compiled[2 + 2 * k] for k, size in enumerate(sizes)}
-    hess_maps = {size: compiled[3 + 2 * k] for k, size in enumerate(sizes)}
+    width = max(g.stop - g.start for g in asm.groups)
+    grad_map, hess_map = compiled[2], compiled[3]
     N = len(s_pts)
     chosen = np.arange(N) if chosen is None else np.asarray(chosen, dtype=int)
     Nc = len(chosen)
@@ -323,8 +334,9 @@ def structured_functions(
     # Gradient: one summed local block per span.
     f_parts, grads = [], []
     for gr in asm.groups:
-        size = gr.stop - gr.start
-        phi_k, grad_k = grad_maps[size](U[:, gr], Bm[:, gr], Sm[:, gr], Wm[:, gr], pp, T_fixed)
+        phi_k, grad_k = grad_map(_padded(U, gr, width), _padded(Bm, gr, width),
+                                 _padded(Sm, gr, width), _padded(Wm, gr, width, zero=True),
+                                 pp, T_fixed)
         f_parts.append(phi_k)
         grads.append(grad_k)
     grad_target = ca.mtimes(asm.K_grad, ca.vec(ca.horzcat(*grads)))
@@ -355,9 +367,9 @@ def structured_functions(
     lam_s = ca.vertcat(lam_G, lam_E) if r + e else ca.MX(0, N)
     grad_l, hessians = [], []
     for gr in asm.groups:
-        size = gr.stop - gr.start
-        gl_k, H_k = hess_maps[size](U[:, gr], Bm[:, gr], Sm[:, gr], Wm[:, gr], pp, T_fixed,
-                                    lam_f, lam_s[:, gr])
+        gl_k, H_k = hess_map(_padded(U, gr, width), _padded(Bm, gr, width),
+                             _padded(Sm, gr, width), _padded(Wm, gr, width, zero=True),
+                             pp, T_fixed, lam_f, _padded(lam_s, gr, width, zero=True))
         grad_l.append(gl_k)
         hessians.append(H_k)
     n_t = asm.n_target
