@@ -18,17 +18,9 @@ from sitstand.dynamics.compiled import InverseDynamics
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
 from test_pinocchio import pinocchio_model  # noqa: E402
+from timing import best_of  # noqa: E402
 
 N = 10_000
-
-
-def best_of(fn, repeats: int = 20) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def run() -> list[tuple[str, float, str]]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from timing import best_of  # noqa: E402
 
 from sitstand.body.human import Subject, three_link_body
 from sitstand.dynamics.closed_loop import ClosedLoopInverseDynamics
@@ -16,15 +17,6 @@ from sitstand.mechanism.human_device import human_device_loop
 from sitstand.mechanism.loop_solve import LoopSolver
 
 N = 10_000
-
-
-def best_of(fn, repeats: int = 20) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def run() -> list[tuple[str, float, str]]:

@@ -56,6 +56,7 @@ import numpy as np
 from sitstand import __version__
 from sitstand.body.human import Subject
 from sitstand.errors import InputError
+from sitstand.io.atomic import swap_in
 from sitstand.io.opensim_files import read_storage, write_coordinates
 from sitstand.measured.compare import CurveComparison, PeakKind, compare_curves, validation_record
 from sitstand.measured.inverse import (
@@ -402,16 +403,6 @@ def _figure(path: Path, comps: Sequence[CurveComparison], title: str, ylabel: st
     fig.savefig(str(path), dpi=100)
 
 
-def _swap_in(partial: Path, final: Path) -> None:
-    if not final.exists():
-        os.rename(partial, final)
-        return
-    trash = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
-    os.rename(final, trash / final.name)
-    os.rename(partial, final)
-    shutil.rmtree(trash, ignore_errors=True)
-
-
 def write_validation(out_dir: str | Path, validation: Validation, overwrite: bool = False) -> Path:
     """Write the results folder (contents in the module docstring) atomically.
 
@@ -443,7 +434,7 @@ def write_validation(out_dir: str | Path, validation: Validation, overwrite: boo
         mask = os.umask(0)
         os.umask(mask)
         os.chmod(partial, 0o777 & ~mask)  # mkdtemp makes it 0700
-        _swap_in(partial, final)
+        swap_in(partial, final)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise

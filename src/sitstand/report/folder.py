@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from sitstand.errors import InputError
+from sitstand.io.atomic import swap_in
 from sitstand.report.animation import write_animation, write_snapshots
 from sitstand.report.figures import write_figures
 from sitstand.report.html import RunPage, report_html
@@ -182,7 +183,7 @@ def write_results(
         (partial / REPORT).write_text(text, encoding="utf-8")
         step("finishing")
         os.chmod(partial, 0o777 & ~_umask())
-        _swap_in(partial, final.absolute())
+        swap_in(partial, final.absolute())
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
@@ -193,17 +194,6 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def _swap_in(partial: Path, final: Path) -> None:
-    """Rename ``partial`` to ``final``; an existing ``final`` is renamed away, then deleted."""
-    if not final.exists():
-        os.rename(partial, final)
-        return
-    trash = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
-    os.rename(final, trash / final.name)
-    os.rename(partial, final)
-    shutil.rmtree(trash, ignore_errors=True)
 
 
 __all__ = ["ANIMATION", "REPORT", "SNAPSHOTS", "Progress", "check_output_folder",
