@@ -15,21 +15,50 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 
+from sitstand.optimize import SolveResult
 from sitstand.scenarios.predict import prepare
-from sitstand.scenarios.scenario import load_scenario
+from sitstand.scenarios.scenario import Scenario, load_scenario
 
 
-def _median_solve(name: str, repeats: int) -> tuple[float, float, int]:
+def _median_solve(scenario: Scenario, repeats: int) -> tuple[float, float, SolveResult]:
     start = time.perf_counter()
-    predictor = prepare(load_scenario(name))
+    predictor = prepare(scenario)
     build = time.perf_counter() - start
-    times, iterations = [], 0
+    times = []
     for _ in range(repeats):
         result = predictor.compiled.solve()
         times.append(result.solve_time_s)
-        iterations = result.iterations
-    return statistics.median(times), build, iterations
+    return statistics.median(times), build, result
+
+
+def _floor(name: str, repeats: int) -> list[tuple[str, float, str]]:
+    """What one IPOPT solve of this NLP costs at the least: started at its own optimum.
+
+    The primal optimum (no multipliers, as any cold start) still takes IPOPT's barrier
+    iterations; their count times the cost of one iteration bounds every cold solve from
+    below. The cost of an iteration is split into the exact Hessian and IPOPT's own work
+    (mostly MUMPS on the KKT system, which grows with the constraint rows).
+    """
+    compiled = prepare(load_scenario(name)).compiled
+    optimum = compiled.solve()
+    times = []
+    for _ in range(repeats):
+        again = compiled.solve(initial=optimum, refine=False)
+        times.append(again.solve_time_s)
+    stats = compiled.solver.stats()
+    calls = max(int(stats["n_call_nlp_hess_l"]), 1)
+    hessian = stats["t_wall_nlp_hess_l"] / calls
+    functions = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
+    own = (stats["t_wall_total"] - functions) / max(int(stats["iter_count"]), 1)
+    return [
+        (f"{name}: re-solve from its own optimum, median ({again.iterations} iterations)",
+         statistics.median(times) * 1e3, "ms"),
+        (f"{name}: per iteration, exact Hessian", hessian * 1e3, "ms"),
+        (f"{name}: per iteration, IPOPT's own work (KKT, {len(compiled.rows.kind)} rows)",
+         own * 1e3, "ms"),
+    ]
 
 
 def _compare_wall(cache: str | None) -> float:
@@ -57,17 +86,27 @@ def _compare_wall(cache: str | None) -> float:
 
 def run() -> list[tuple[str, float, str]]:
     rows = []
+    objectives = {}
     for name, repeats, target in (
         ("unaided", 21, 5.0),
         ("aided", 7, 50.0),
         ("aided-spring", 7, 50.0),
     ):
-        median, build, iterations = _median_solve(name, repeats)
-        rows.append(
-            (f"{name}: one solve after build, median ({iterations} iterations)", median * 1e3, "ms")
-        )
+        median, build, result = _median_solve(load_scenario(name), repeats)
+        objectives[name] = result.objective
+        rows.append((f"{name}: one solve after build, median ({result.iterations} iterations)",
+                     median * 1e3, "ms"))
         rows.append((f"{name}: target", target, "ms"))
         rows.append((f"{name}: build (compiled-C cache as it is)", build, "s"))
+    for name in ("aided", "aided-spring"):
+        rows += _floor(name, 5)
+        # Fewer constraint rows: cheaper iterations, at the price of a larger back-off.
+        strided = replace(load_scenario(name), constraint_stride=4)
+        median, _, result = _median_solve(strided, 7)
+        rows.append((f"{name}, constraint_stride = 4: one solve, median "
+                     f"({result.iterations} iterations)", median * 1e3, "ms"))
+        rows.append((f"{name}, constraint_stride = 4: objective against stride 1",
+                     100.0 * (result.objective / objectives[name] - 1.0), "%"))
     rows.append(("sitstand compare end to end, cache as it is", _compare_wall(None), "s"))
     with tempfile.TemporaryDirectory() as empty:
         rows.append(

@@ -17,6 +17,7 @@ from sitstand.optimize.criteria import criterion
 from sitstand.optimize.multistart import multistart
 from sitstand.optimize.nlp import build
 from sitstand.optimize.problem import DesignVariable, Duration, Problem
+from sitstand.optimize.solve import _dips_by_sample
 
 
 @pytest.fixture(scope="module")
@@ -313,6 +314,18 @@ def test_multistart_reports_distinct_optima_best_first() -> None:
     assert runs.best is runs.optima[0].result
     assert runs.best.objective == min(r.objective for r in runs.results if r.success)
     assert len(runs.optima) >= 2
+
+
+def test_back_off_goes_to_the_samples_around_a_dip() -> None:
+    """A dip between two constrained samples tightens those two only, by row."""
+    s_samples = np.array([0.0, 0.5, 1.0])
+    s_dense = np.linspace(0.0, 1.0, 9)
+    v = np.zeros((2, 9))
+    v[0, 2] = 0.3  # row 0 dips at s = 0.25, between samples 0 and 1
+    v[1, 7] = 0.1  # row 1 dips at s = 0.875, between samples 1 and 2
+    v[1, 6] = 0.2  # … and deeper at s = 0.75
+    dips = _dips_by_sample(v, s_dense, s_samples).reshape(3, 2)  # (sample, row)
+    assert np.array_equal(dips, [[0.3, 0.0], [0.3, 0.2], [0.0, 0.2]])
 
 
 def test_strided_constraints_still_hold_densely() -> None:

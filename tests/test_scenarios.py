@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from sitstand.errors import InputError
+from sitstand.scenarios.model import structure_key
 from sitstand.scenarios.scenario import (
     load_scenario,
     load_subject_file,
@@ -34,6 +35,11 @@ def test_presets_exist_and_parse() -> None:
     assert spring.duration_s == unaided.duration_s
     assert np.array_equal(spring.boundary.q_start, unaided.boundary.q_start)
     assert "ankle" in spring.actuated and spring.device.force == "spring"
+    assert spring.constraint_stride == 1  # every sample unless a file says otherwise
+    text = preset_text("aided").replace("seed = 0", "seed = 0\nconstraint_stride = 4", 1)
+    strided = parse_scenario(tomllib.loads(text), "a.toml")
+    assert strided.constraint_stride == 4
+    assert structure_key(strided) != structure_key(load_scenario("aided"))  # a rebuild
 
 
 @pytest.mark.parametrize(
@@ -47,6 +53,7 @@ def test_presets_exist_and_parse() -> None:
             "boundary.q_end_deg: hip is outside",
         ),
         ("segments = 8", "segments = 0", "segments: must be an integer >= 1"),
+        ("seed = 0", "seed = 0\nconstraint_stride = 0", "constraint_stride: must be an integer"),
         ("seed = 0", "seed = 0\ncolour = 1", "unknown key 'colour'"),
         (
             'effort_joints = ["ankle", "knee", "hip"]',

@@ -12,8 +12,10 @@ including an evaluation error; the message says what).
 The dense re-check: every signal constraint and the joint ranges are evaluated on
 ``dense_factor·(N − 1) + 1`` uniform times. A constraint that is active can dip between
 samples; then the solve is repeated (warm, from its own solution) with that constraint's
-bound tightened by the dip seen (a back-off, through ``lbg``/``ubg``: no rebuild), at most
-``max_refinements`` times.
+bound tightened (a back-off, through ``lbg``/``ubg``: no rebuild), at most
+``max_refinements`` times. The back-off is local: only the two constrained samples on
+either side of a dip are tightened, by 1.5 times the deepest dip between them, so that a
+constraint active for a moment does not cost margin along the whole motion.
 """
 
 from __future__ import annotations
@@ -205,8 +207,8 @@ def solve(
     rows = compiled.rows
     per_sample = rows.kind == 1
     r = compiled.n_per_sample
-    margin_lo = np.zeros(r)
-    margin_hi = np.zeros(r)
+    margin_lo = np.zeros(int(per_sample.sum()))  # back-off of each per-sample row
+    margin_hi = np.zeros_like(margin_lo)
     lam = None
     if warm_start and isinstance(initial, SolveResult):
         lam = (initial.lam_x, initial.lam_g)
@@ -216,10 +218,8 @@ def solve(
     x = x0
     while True:
         lbg_k, ubg_k = lbg.copy(), ubg.copy()
-        if r:
-            count = int(per_sample.sum()) // r
-            lbg_k[per_sample] += np.tile(margin_lo, count)
-            ubg_k[per_sample] -= np.tile(margin_hi, count)
+        lbg_k[per_sample] += margin_lo
+        ubg_k[per_sample] -= margin_hi
         call: dict[str, Any] = {"x0": x, "p": args["p"], "lbx": args["lbx"], "ubx": args["ubx"],
                                 "lbg": lbg_k, "ubg": ubg_k}
         solver = compiled.solver
@@ -248,10 +248,9 @@ def solve(
             refine and status in SUCCESS and r and refinements < max_refinements
             and dense["violation"] > compiled.problem.tolerance
         ):
-            grow = dense["by_row_lo"] > compiled.problem.tolerance
-            margin_lo[grow] += 1.5 * dense["by_row_lo"][grow]
-            grow = dense["by_row_hi"] > compiled.problem.tolerance
-            margin_hi[grow] += 1.5 * dense["by_row_hi"][grow]
+            tol = compiled.problem.tolerance
+            margin_lo += 1.5 * np.where(dense["dip_lo"] > tol, dense["dip_lo"], 0.0)
+            margin_hi += 1.5 * np.where(dense["dip_hi"] > tol, dense["dip_hi"], 0.0)
             refinements += 1
             continue
         break
@@ -266,8 +265,10 @@ def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str
     n_dense = pr.dense_factor * (pr.samples - 1) + 1
     s = np.linspace(0.0, 1.0, n_dense)
     r = compiled.n_per_sample
+    per = compiled.rows.kind == 1
+    n_rows = int(per.sum())
     out: dict[str, Any] = {"violation": 0.0, "label": None, "time": None,
-                           "by_row_lo": np.zeros(r), "by_row_hi": np.zeros(r)}
+                           "dip_lo": np.zeros(n_rows), "dip_hi": np.zeros(n_rows)}
     try:
         if r:
             ev = compiled.evaluate(x, args["p"], s)
@@ -285,21 +286,43 @@ def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str
         out.update(violation=float(vq[i, j]), label=f"{pr.coordinate_names()[j]} range",
                    time=float(ev["t"][i]))
     if r:
-        per = compiled.rows.kind == 1
         lo_g = args["lbg"][per][:r][:, None]
         hi_g = args["ubg"][per][:r][:, None]
         G = ev["G"]
         with np.errstate(invalid="ignore"):
             v_lo = np.where(np.isnan(G), np.inf, np.maximum(lo_g - G, 0.0))
             v_hi = np.where(np.isnan(G), np.inf, np.maximum(G - hi_g, 0.0))
-        out["by_row_lo"] = v_lo.max(axis=1)
-        out["by_row_hi"] = v_hi.max(axis=1)
+        sample_s = compiled.s[compiled.rows.sample[per][::r]]  # (Nc,) constrained samples
+        out["dip_lo"] = _dips_by_sample(v_lo, s, sample_s)
+        out["dip_hi"] = _dips_by_sample(v_hi, s, sample_s)
         v = np.maximum(v_lo, v_hi)
         c, i = np.unravel_index(np.argmax(v), v.shape)
         if v[c, i] > out["violation"]:
             label = compiled.rows.labels[compiled.rows.label[per][c]]
             out.update(violation=float(v[c, i]), label=label, time=float(ev["t"][i]))
     return out
+
+
+def _dips_by_sample(v: np.ndarray, s_dense: np.ndarray, s_samples: np.ndarray) -> np.ndarray:
+    """The deepest violation next to each constrained sample, per row, flattened.
+
+    Args:
+        v: (r, M) violations of each per-sample row on the dense times ``s_dense`` (M,).
+        s_samples: (Nc,) sorted normalised times of the constrained samples.
+
+    Returns:
+        (r·Nc,) in the order of g's per-sample rows (row fastest): for row c and sample
+        k, the largest ``v[c, j]`` over the dense times between samples k − 1 and k + 1
+        (a dip before the first or after the last sample goes to that sample).
+    """
+    r, _ = v.shape
+    Nc = len(s_samples)
+    right = np.clip(np.searchsorted(s_samples, s_dense), 0, Nc - 1)  # first sample >= s
+    left = np.clip(right - 1, 0, Nc - 1)
+    dips = np.zeros((r, Nc))
+    for side in (left, right):
+        np.maximum.at(dips.T, side, v.T)
+    return dips.reshape(-1, order="F")
 
 
 def _result(

@@ -32,7 +32,6 @@ from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
 GRAVITY = 9.81
 DENSE_SAMPLES = 201
 """Samples of the reported trajectory (uniform in time, both ends included)."""
-CONSTRAINT_STRIDE = 1
 
 
 @dataclass
@@ -117,10 +116,7 @@ def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
         parameters=model.parameters,
         fixed_parameters=model.fixed,
         names=HUMAN_JOINTS,
-        # IPOPT's cost per iteration grows with the constraint rows: impose the signal
-        # constraints at every 4th sample; the engine's dense re-check (and back-off)
-        # still guarantees them between the samples.
-        constraint_stride=CONSTRAINT_STRIDE,
+        constraint_stride=scenario.constraint_stride,
     )
     compiled = build(problem, jit=jit)
     return Predictor(scenario, model, compiled, time.perf_counter() - start)

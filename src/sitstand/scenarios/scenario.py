@@ -96,6 +96,8 @@ class Scenario:
         duration_s: T, s; when ``duration_range_s`` is set, T is free within it.
         segments: B-spline segments per angle (m; m + 3 control points).
         samples: time samples where dynamics and constraints are evaluated.
+        constraint_stride: impose the signal constraints at every k-th sample (and the
+            last) only; the dense re-check still holds them between the samples.
         boundary, limits: see their classes.
         actuated: joints with actuators (the rest of the mechanism is passive).
         effort_joints: joints whose torques enter the criterion.
@@ -124,6 +126,7 @@ class Scenario:
     starts: int = 8
     seed: int = 0
     source_text: str = ""
+    constraint_stride: int = 1
 
     def with_subject(self, subject: Subject) -> Scenario:
         return replace(self, subject=subject)
@@ -139,6 +142,7 @@ TOP = {
     "duration_range_s",
     "segments",
     "samples",
+    "constraint_stride",
     "subject",
     "boundary",
     "limits",
@@ -250,6 +254,7 @@ def parse_scenario(
         )
     segments = _integer(data.get("segments", 8), f"{s}: segments", minimum=1)
     samples = _integer(data.get("samples", 100), f"{s}: samples", minimum=4)
+    stride = _integer(data.get("constraint_stride", 1), f"{s}: constraint_stride", minimum=1)
 
     b = data.get("boundary", {})
     _table(b, f"{s}: boundary")
@@ -337,6 +342,7 @@ def parse_scenario(
         duration_range_s=duration_range,
         segments=segments,
         samples=samples,
+        constraint_stride=stride,
         boundary=boundary,
         limits=limits,
         actuated=actuated,
