@@ -42,7 +42,7 @@ def _floor(name: str, repeats: int) -> list[tuple[str, float, str]]:
     (mostly MUMPS on the KKT system, which grows with the constraint rows).
     """
     compiled = prepare(load_scenario(name)).compiled
-    optimum = compiled.solve()
+    optimum = compiled.solve(refine=False)  # the optimum of this very NLP (no back-off)
     times = []
     for _ in range(repeats):
         again = compiled.solve(initial=optimum, refine=False)
@@ -51,7 +51,7 @@ def _floor(name: str, repeats: int) -> list[tuple[str, float, str]]:
     calls = max(int(stats["n_call_nlp_hess_l"]), 1)
     hessian = stats["t_wall_nlp_hess_l"] / calls
     functions = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
-    own = (stats["t_wall_total"] - functions) / max(int(stats["iter_count"]), 1)
+    own = (again.solve_time_s - functions) / max(int(stats["iter_count"]), 1)
     return [
         (f"{name}: re-solve from its own optimum, median ({again.iterations} iterations)",
          statistics.median(times) * 1e3, "ms"),

@@ -34,7 +34,7 @@ def run(label: str, unaided, aided) -> None:
         f"| {u.summary['peak_abs_torque_Nm']['ankle']:.0f} → "
         f"{s['peak_abs_torque_Nm']['ankle']:.0f} "
         f"| {c['any_joint_peak_higher_with_device']} "
-        f"| {s['min_device_force_N']:.0f} … {s['peak_device_force_N']:.0f} "
+        f"| {round(s['min_device_force_N']) + 0:.0f} … {s['peak_device_force_N']:.0f} "
         f"| {s['device_peak_body_weight_share']:.0%} "
         f"| {s['tip_grf_x_abs_max_N']:.0f} N ({s['tip_grf_x_abs_max_N'] / G:.1f} kg) "
         f"| {s['required_friction']:.2f} "
