@@ -5,8 +5,6 @@ from __future__ import annotations
 import click
 
 from sitstand.cli import cli
-from sitstand.dynamics.symbolic import derive as derive_dynamics
-from sitstand.dynamics.symbolic import format_dynamics
 from sitstand.io.modelfile import load_model
 
 
@@ -26,6 +24,10 @@ def derive(model_file: str, latex: bool) -> None:
       sitstand derive --model fourbar --latex
     """
     parsed = load_model(model_file)
+    # SymPy takes a third of a second to import: only this command needs it.
+    from sitstand.dynamics.symbolic import derive as derive_dynamics
+    from sitstand.dynamics.symbolic import format_dynamics
+
     text = format_dynamics(derive_dynamics(parsed.chain), latex=latex)
     if "loops" in parsed.extra:
         note = "loops cut open: add J_eta^T lambda for the closed chain"

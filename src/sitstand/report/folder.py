@@ -43,6 +43,7 @@ from sitstand.report.animation import write_animation, write_snapshots
 from sitstand.report.figures import write_figures
 from sitstand.report.html import RunPage, report_html
 from sitstand.report.opensim_export import write_opensim_files
+from sitstand.report.parallel import Job, run_jobs
 from sitstand.report.run import RunResult, validate_run
 from sitstand.report.tables import write_json, write_trajectory_csv
 
@@ -101,20 +102,23 @@ def _as_runs(runs: Mapping[str, RunResult] | RunResult) -> list[RunResult]:
     return items
 
 
-def _write_run(folder: Path, run: RunResult, frames: int, snapshots: int,
-               step: Progress) -> RunPage:
+def _write_run(folder: Path, run: RunResult, step: Progress) -> None:
+    """The run's tables and OpenSim files (fast; its pictures are jobs, see below)."""
     folder.mkdir(exist_ok=True)
     step(f"{run.name}: trajectory.csv, summary.json")
     write_trajectory_csv(folder / "trajectory.csv", run.trajectory)
     write_json(folder / "summary.json", run.summary)
     step(f"{run.name}: OpenSim files")
     write_opensim_files(folder, run)
-    step(f"{run.name}: figures")
-    figures = write_figures(folder, [run])
-    step(f"{run.name}: animation")
-    write_animation(folder / ANIMATION, run, n_frames=frames)
-    write_snapshots(folder / SNAPSHOTS, run, n_snapshots=snapshots)
-    return RunPage(run, tuple(figures), folder / ANIMATION, folder / SNAPSHOTS)
+
+
+def _picture_jobs(folder: Path, run: RunResult, frames: int, snapshots: int) -> list[Job]:
+    """The run's figures (returning their paths), animation and snapshots, as jobs."""
+    return [
+        lambda: write_figures(folder, [run]),
+        lambda: write_animation(folder / ANIMATION, run, n_frames=frames),
+        lambda: write_snapshots(folder / SNAPSHOTS, run, n_snapshots=snapshots),
+    ]
 
 
 def write_results(
@@ -160,16 +164,24 @@ def write_results(
     partial = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.absolute().parent))
     try:
         several = len(items) > 1
-        pages = []
-        for run in items:
-            page = _write_run(partial / run.name if several else partial, run, frames,
-                              snapshots, step)
-            pages.append(RunPage(page.run, page.figures, page.animation, page.snapshots,
-                                 run.name if several else ""))
-        top_figures: list[Path] = []
+        folders = [partial / run.name if several else partial for run in items]
+        for folder, run in zip(folders, items):
+            _write_run(folder, run, step)
+        # The pictures side by side, the longest first (the comparison's figures, then
+        # each run's figures, animation, snapshots) so that no core idles at the end.
+        jobs: list[Job] = [lambda: write_figures(partial, items)] if several else []
+        per_run = [_picture_jobs(f, r, frames, snapshots) for f, r in zip(folders, items)]
+        for kind in range(3):
+            jobs += [run_jobs_of[kind] for run_jobs_of in per_run]
+        step("animations, snapshots and figures")
+        done = run_jobs(jobs)
+        top_figures: list[Path] = list(done.pop(0)) if several else []
+        pages = [
+            RunPage(run, tuple(done[k]), folder / ANIMATION, folder / SNAPSHOTS,
+                    run.name if several else "")
+            for k, (folder, run) in enumerate(zip(folders, items))
+        ]
         if several:
-            step("comparison figures")
-            top_figures = write_figures(partial, items)
             every = {r.name: r.summary for r in items}
             write_json(partial / "summary.json", {**(summary or {}), "runs": every})
         if comparison is not None:

@@ -1,0 +1,91 @@
+"""Run independent rendering jobs (figures, animations) side by side in forked processes.
+
+A results folder's figures, animation and snapshots are independent files, each a few
+tenths of a second of matplotlib; on the 2 cores of a typical machine they take half the
+time side by side. Forked children see the parent's data as it is (nothing is pickled
+on the way in); each job's return value (a list of paths, say) comes back through a pipe.
+Without ``fork``, with ``processes = 1`` or inside a daemonic process (a pool's worker,
+which may not have children) the jobs run one after the other here.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import traceback
+from collections.abc import Callable, Sequence
+from multiprocessing.connection import wait
+from typing import Any
+
+Job = Callable[[], Any]
+
+
+def _child(job: Job, send: Any) -> None:
+    try:
+        send.send((True, job()))
+    except BaseException as error:  # noqa: BLE001 - reported to the parent, which raises
+        send.send((False, f"{type(error).__name__}: {error}\n{traceback.format_exc()}"))
+    finally:
+        send.close()
+
+
+def default_processes() -> int:
+    """The cores this process may use (at least 1)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def run_jobs(jobs: Sequence[Job], processes: int | None = None) -> list[Any]:
+    """Run ``jobs`` (callables without arguments), at most ``processes`` at a time.
+
+    Returns:
+        Each job's return value, in the order of ``jobs``.
+
+    Raises:
+        RuntimeError: a job raised; the message is the first failure's, with its
+            traceback from the child. Every other job has finished by then.
+    """
+    count = default_processes() if processes is None else processes
+    if (
+        count <= 1
+        or len(jobs) <= 1
+        or "fork" not in multiprocessing.get_all_start_methods()
+        or multiprocessing.current_process().daemon  # a pool's worker may not have children
+    ):
+        return [job() for job in jobs]
+    context = multiprocessing.get_context("fork")
+    results: list[Any] = [None] * len(jobs)
+    failures: list[str] = []
+    running: list[tuple[int, Any, Any]] = []
+    pending = list(enumerate(jobs))
+
+    def collect(entry: tuple[int, Any, Any]) -> None:
+        index, process, receive = entry
+        try:
+            ok, value = receive.recv()
+        except EOFError:  # the child died without a word (killed, or os._exit)
+            ok, value = False, "the rendering process ended unexpectedly"
+        process.join()
+        receive.close()
+        if ok:
+            results[index] = value
+        else:
+            failures.append(value)
+
+    while pending or running:
+        while pending and len(running) < count:
+            index, job = pending.pop(0)
+            receive, send = context.Pipe(duplex=False)
+            process = context.Process(target=_child, args=(job, send), daemon=True)
+            process.start()
+            send.close()  # the child holds the writing end now
+            running.append((index, process, receive))
+        ready = wait([receive for _, _, receive in running])  # whichever finishes first
+        entry = next(e for e in running if e[2] in ready)
+        running.remove(entry)
+        collect(entry)
+    if failures:
+        raise RuntimeError(failures[0])
+    return results
