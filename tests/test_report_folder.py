@@ -19,6 +19,7 @@ from report_synthetic import aided_run, compare_folder, unaided_run
 
 from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.errors import InputError
+from sitstand.io.atomic import new_partial
 from sitstand.io.osim_model import six_bar_chain
 from sitstand.mechanism.chain import parameter_vector
 from sitstand.mechanism.human_device import human_device_loop
@@ -185,6 +186,17 @@ def test_a_killed_process_leaves_no_folder_under_the_final_name(tmp_path):
             proc.kill()
     assert proc.returncode == -signal.SIGKILL
     assert not out.exists()
+    # The next write of the same folder deletes what the killed process left behind.
+    write_results(out, unaided_run(samples=21))
+    assert out.is_dir()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".results.")] == []
+
+
+def test_a_live_writers_partial_folder_is_left_alone(tmp_path):
+    out = tmp_path / "results"
+    mine = new_partial(out)  # this process is alive: its folder is not stale
+    write_results(out, unaided_run(samples=21))
+    assert mine.is_dir() and out.is_dir()
 
 
 def test_nan_and_numpy_values_become_json():

@@ -45,7 +45,6 @@ import dataclasses
 import math
 import os
 import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,7 +55,7 @@ import numpy as np
 from sitstand import __version__
 from sitstand.body.human import Subject
 from sitstand.errors import InputError
-from sitstand.io.atomic import swap_in
+from sitstand.io.atomic import new_partial, swap_in
 from sitstand.io.opensim_files import read_storage, write_coordinates
 from sitstand.measured.compare import CurveComparison, PeakKind, compare_curves, validation_record
 from sitstand.measured.inverse import (
@@ -414,7 +413,7 @@ def write_validation(out_dir: str | Path, validation: Validation, overwrite: boo
 
     final = check_output_folder(out_dir, overwrite).absolute()
     final.parent.mkdir(parents=True, exist_ok=True)
-    partial = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
+    partial = new_partial(final)
     try:
         write_json(partial / "validation.json", validation.record)
         by = {c.name: c for c in validation.comparisons}

@@ -21,9 +21,10 @@ same axes (joint torques with and without the device on one axis per joint), and
 its own ``summary.json`` with the agreed keys).
 
 Atomic: everything is written into a temporary sibling folder
-(``.<name>.partial-XXXX`` next to ``out_dir``), which is renamed to ``out_dir`` only at
-the end; a process killed midway leaves no folder under the final name (only that
-hidden partial one).  With ``overwrite`` an existing folder is swapped out by renames and
+(``.<name>.partial-<pid>@<host>-XXXX`` next to ``out_dir``), which is renamed to
+``out_dir`` only at the end; a process killed midway leaves no folder under the final
+name (only that hidden partial one, which the next write of the same folder deletes).
+With ``overwrite`` an existing folder is swapped out by renames and
 then deleted.  :func:`check_output_folder` refuses, before any work, an existing folder
 (unless ``overwrite``) and a parent that cannot be written; call it before solving.
 """
@@ -38,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from sitstand.errors import InputError
-from sitstand.io.atomic import swap_in
+from sitstand.io.atomic import new_partial, swap_in
 from sitstand.report.animation import write_animation, write_snapshots
 from sitstand.report.figures import write_figures
 from sitstand.report.html import RunPage, report_html
@@ -161,7 +162,7 @@ def write_results(
             raise InputError(f"{label}: must be a whole number >= 2, got {count!r}")
     step: Progress = progress or (lambda _: None)
     final.absolute().parent.mkdir(parents=True, exist_ok=True)
-    partial = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.absolute().parent))
+    partial = new_partial(final)
     try:
         several = len(items) > 1
         folders = [partial / run.name if several else partial for run in items]
