@@ -172,8 +172,8 @@ def write_results(
         # each run's figures, animation, snapshots) so that no core idles at the end.
         jobs: list[Job] = [lambda: write_figures(partial, items)] if several else []
         per_run = [_picture_jobs(f, r, frames, snapshots) for f, r in zip(folders, items)]
-        for kind in range(3):
-            jobs += [run_jobs_of[kind] for run_jobs_of in per_run]
+        for kind in range(3):  # figures, animation, snapshots
+            jobs += [pictures[kind] for pictures in per_run]
         step("animations, snapshots and figures")
         done = run_jobs(jobs)
         top_figures: list[Path] = list(done.pop(0)) if several else []
