@@ -22,7 +22,7 @@ def _effort(prediction, joints) -> float:
 
 def run(label: str, unaided, aided) -> None:
     u = prepare(unaided).predict()
-    a = prepare(aided).predict()
+    a = prepare(aided).predict(start_from=u)  # as ``sitstand compare`` does
     c = comparison(u, a)
     s = a.summary
     print(

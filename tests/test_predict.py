@@ -185,3 +185,14 @@ def test_structure_key_ignores_parameters_and_sees_structure() -> None:
     assert structure_key(fixed) == structure_key(replace(stiffer, source_text="# other file"))
     assert structure_key(fixed) != structure_key(spring)
     assert structure_key(spring) != structure_key(replace(spring, samples=50))
+
+
+def test_the_unaided_rise_is_one_more_start_for_the_co_design() -> None:
+    """The co-design has several local optima; the unaided motion reaches a better one
+    than the default start (docs/validation.md), and it is reported as its own start."""
+    unaided = prediction("unaided")  # the same task as aided-spring (Table 3.2, T = 2 s)
+    spring = predictor("aided-spring").predict(starts=1, start_from=unaided)
+    default, related = spring.results
+    assert related.extra["start"] == "the unaided motion" and related.success
+    assert related.objective < default.objective - 10.0  # 7840 against 7881 N²·m²·s
+    assert spring.best is related and spring.summary["solver"]["starts"] == 2

@@ -82,6 +82,9 @@ def test_compare_writes_comparison_and_summary(tmp_path: Path) -> None:
     assert comparison["unaided"]["duration_s"] == comparison["aided"]["duration_s"]
     summary = json.loads((out / "summary.json").read_text())
     assert REQUIRED <= set(summary) and set(summary["runs"]) == {"unaided", "aided"}
+    # The aided rise also starts from the unaided one (same task), and says so.
+    assert summary["runs"]["aided"]["solver"]["starts"] == 2
+    assert "start the unaided motion: solved" in (out / "solver.log").read_text()
 
 
 def test_a_failed_solve_writes_its_summary_and_exits_1(tmp_path: Path) -> None:

@@ -110,7 +110,9 @@ class Reporter:
     def step(self, text: str) -> None:
         self.console.print(f"[dim]…[/dim] {text}", highlight=False)
 
-    def solve(self, scenario: Scenario, starts: int | None) -> Prediction:
+    def solve(
+        self, scenario: Scenario, starts: int | None, start_from: Prediction | None = None
+    ) -> Prediction:
         with self.console.status(f"building {scenario.name}"):
             predictor = prepare(scenario)
         self.step(f"{scenario.name}: built in {predictor.build_time_s:.2f} s")
@@ -118,7 +120,7 @@ class Reporter:
         if n < 1:
             raise InputError(f"--starts: must be >= 1, got {n}")
         with self.console.status(f"solving {scenario.name} from {n} starts"):
-            prediction = predictor.predict(starts=n)
+            prediction = predictor.predict(starts=n, start_from=start_from)
         s = prediction.summary["solver"]
         self.step(
             f"{scenario.name}: {s['status']} ({s['successes']}/{s['starts']} starts solved, "
@@ -131,10 +133,9 @@ class Reporter:
     ) -> tuple[Prediction, Prediction]:
         """Both rises of a comparison, for the same subject (the command's options)."""
         subject = options.subject_of(unaided).subject
-        return (
-            self.solve(unaided.with_subject(subject), options.starts),
-            self.solve(aided.with_subject(subject), options.starts),
-        )
+        without = self.solve(unaided.with_subject(subject), options.starts)
+        # The unaided rise (same task) is one more start for the aided one.
+        return without, self.solve(aided.with_subject(subject), options.starts, without)
 
 
 def solver_log(predictions: list[Prediction]) -> str:
@@ -142,8 +143,9 @@ def solver_log(predictions: list[Prediction]) -> str:
     for p in predictions:
         lines.append(f"[{p.scenario.name}]")
         for r in p.results:
+            start = r.extra.get("start") or ("default" if r.seed is None else str(r.seed))
             lines.append(
-                f"  start {r.seed}: {r.status}, {r.iterations} iterations, objective "
+                f"  start {start}: {r.status}, {r.iterations} iterations, objective "
                 f"{r.objective:.6g}, violation {r.constraint_violation:.2g}, "
                 f"{r.solve_time_s * 1e3:.1f} ms — {r.message}"
             )
@@ -234,7 +236,8 @@ def compare(device: str, scenario_file: str | None, **options: Any) -> None:
     """Predict the same rise with and without the device and compare them.
 
     The unaided rise gets the aided scenario's boundary conditions, duration and joint
-    limits, so that the difference is the device's alone.
+    limits, so that the difference is the device's alone; its motion is also one more
+    start of the aided solve (after the scenario's seeded starts).
 
     \b
     Example:

@@ -44,9 +44,21 @@ class Predictor:
     build_time_s: float
 
     def predict(
-        self, scenario: Scenario | None = None, starts: int | None = None, processes: int = 2
+        self,
+        scenario: Scenario | None = None,
+        starts: int | None = None,
+        processes: int = 2,
+        start_from: Prediction | None = None,
     ) -> Prediction:
-        """Solve for ``scenario`` (default: the one built for) from its seeded starts."""
+        """Solve for ``scenario`` (default: the one built for) from its seeded starts.
+
+        Args:
+            start_from: a prediction of the same task (boundary conditions, duration,
+                segments), e.g. the unaided rise for the aided one: its motion is one
+                more start, after the seeded ones (the co-design's problem has several
+                local optima, and the person's own unaided rise is a natural start
+                that the random ones can miss).
+        """
         sc = scenario or self.scenario
         # Everything that may differ from the built scenario goes to every call: the
         # subject's numbers, the boundary values and the duration (or its bounds).
@@ -64,6 +76,12 @@ class Predictor:
                 self.compiled, starts=n_starts - 1, seed=sc.seed, processes=processes, **numbers
             )
             results += runs.results
+        if start_from is not None:
+            motion = {"control_points": start_from.best.control_points,
+                      "duration": start_from.best.duration}
+            related = self.compiled.solve(initial=motion, **numbers)
+            related.extra["start"] = f"the {start_from.scenario.name} motion"
+            results.append(related)
         best = _best(results)
         wall = time.perf_counter() - start
         P = self.compiled.arguments(**numbers)["p"]
