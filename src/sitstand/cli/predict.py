@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ from sitstand.report import write_results
 from sitstand.report.folder import check_output_folder
 from sitstand.report.prediction import run_result
 from sitstand.report.run import json_ready
-from sitstand.scenarios.predict import Prediction, comparison, prepare
+from sitstand.scenarios.predict import Prediction, comparison, prepare, unaided_twin
 from sitstand.scenarios.scenario import Scenario, load_scenario, load_subject_file
 
 
@@ -174,6 +174,9 @@ def finish(report: Path, summary: dict[str, Any], ok: bool, quiet: bool, as_json
 def predict(scenario_name: str, **options: Any) -> None:
     """Predict one rise by optimal control and write its results folder.
 
+    For an aided scenario the unaided rise of the same task is solved first (one start)
+    and its motion is one more start of the aided solve, as in compare.
+
     \b
     Example:
       sitstand predict --scenario unaided --mass 82 --height 1.80 --out out/unaided
@@ -182,7 +185,10 @@ def predict(scenario_name: str, **options: Any) -> None:
     scenario = o.subject_of(load_scenario(scenario_name))
     out = check_output_folder(o.out_dir, o.overwrite)
     reporter = Reporter(o.quiet or o.as_json)
-    prediction = reporter.solve(scenario, o.starts)
+    start_from = None
+    if scenario.device is not None:  # as in compare: the unaided rise is one more start
+        start_from = reporter.solve(unaided_twin(scenario), 1)
+    prediction = reporter.solve(scenario, o.starts, start_from)
     write_results(
         out,
         run_result(prediction),
@@ -200,21 +206,7 @@ def comparison_pair(device: str, scenario_file: str | None) -> tuple[Scenario, S
         aided = load_scenario(scenario_file or "aided-spring")
     else:
         aided = load_scenario(scenario_file or "aided")
-    unaided = load_scenario("unaided")
-    # Same task for both: the aided scenario's boundary conditions, duration and limits.
-    unaided = replace(
-        unaided,
-        name="unaided",
-        boundary=aided.boundary,
-        duration_s=aided.duration_s,
-        duration_range_s=aided.duration_range_s,
-        limits=replace(aided.limits),
-        segments=aided.segments,
-        samples=aided.samples,
-        starts=aided.starts,
-        seed=aided.seed,
-    )
-    return unaided, aided
+    return unaided_twin(aided), aided
 
 
 @cli.command()

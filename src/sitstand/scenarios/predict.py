@@ -10,7 +10,7 @@ names), and the summary metrics (``summary``, the keys other programs read).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -27,7 +27,7 @@ from sitstand.optimize import (
     multistart,
 )
 from sitstand.scenarios.model import ScenarioModel, parameters_for, scenario_model
-from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
+from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, load_scenario
 
 GRAVITY = 9.81
 DENSE_SAMPLES = 201
@@ -138,6 +138,26 @@ def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
     )
     compiled = build(problem, jit=jit)
     return Predictor(scenario, model, compiled, time.perf_counter() - start)
+
+
+def unaided_twin(aided: Scenario) -> Scenario:
+    """The unaided rise of the same task: the ``unaided`` preset (3R human, ankle, knee
+    and hip actuated) with the aided scenario's subject, boundary conditions, duration,
+    joint limits, discretisation, starts and seed, so that a comparison differs by the
+    device alone and the twin's motion is a valid start for the aided problem."""
+    return replace(
+        load_scenario("unaided"),
+        name="unaided",
+        subject=aided.subject,
+        boundary=aided.boundary,
+        duration_s=aided.duration_s,
+        duration_range_s=aided.duration_range_s,
+        limits=replace(aided.limits),
+        segments=aided.segments,
+        samples=aided.samples,
+        starts=aided.starts,
+        seed=aided.seed,
+    )
 
 
 def predict(scenario: Scenario, starts: int | None = None, jit: bool = True) -> Prediction:
