@@ -162,3 +162,17 @@ def test_design_sizes_the_spring_and_sweeps(tmp_path: Path) -> None:
     assert [p["ground_x_m"] for p in sweep] == [0.2, 0.3]
     assert all(p["status"] == "solved" for p in sweep)
     assert (out / "design_sweep.csv").read_text().count("\n") == 3
+
+
+def test_compare_takes_the_aided_scenario_files_subject(tmp_path: Path) -> None:
+    """The unaided twin gets the aided file's [subject], not the unaided preset's."""
+    presets = Path(__file__).parents[1] / "src/sitstand/scenarios/presets"
+    scenario = tmp_path / "heavy-spring.toml"
+    scenario.write_text((presets / "aided-spring.toml").read_text().replace(
+        "mass_kg = 70.0", "mass_kg = 90.0", 1))
+    out = tmp_path / "c"
+    result = run("compare", "--scenario", str(scenario), "--starts", "1", "--frames", "4",
+                 "--out", str(out), "--quiet")
+    assert result.returncode == 0, result.stderr
+    runs = json.loads((out / "summary.json").read_text())["runs"]
+    assert runs["unaided"]["subject"]["mass_kg"] == runs["aided"]["subject"]["mass_kg"] == 90.0
