@@ -34,12 +34,13 @@ def _median_solve(scenario: Scenario, repeats: int) -> tuple[float, float, Solve
 
 
 def _floor(name: str, repeats: int) -> list[tuple[str, float, str]]:
-    """What one IPOPT solve of this NLP costs at the least: started at its own optimum.
+    """An IPOPT solve of this NLP started at its own optimum, and one iteration's cost.
 
-    The primal optimum (no multipliers, as any cold start) still takes IPOPT's barrier
-    iterations; their count times the cost of one iteration bounds every cold solve from
-    below. The cost of an iteration is split into the exact Hessian and IPOPT's own work
-    (mostly MUMPS on the KKT system, which grows with the constraint rows).
+    Started at the primal optimum (no multipliers, as any cold start), IPOPT still takes
+    its barrier iterations: on the spring problem a handful; on the study's model more
+    than from the default start, as pushing the start into the interior loses the
+    active set. The cost of an iteration is split into the exact Hessian and IPOPT's own
+    work (mostly MUMPS on the KKT system, which grows with the constraint rows).
     """
     compiled = prepare(load_scenario(name)).compiled
     optimum = compiled.solve(refine=False)  # the optimum of this very NLP (no back-off)
