@@ -506,3 +506,103 @@ def torque_bounds(
         for d in DIRECTIONS
     }
     return -caps[-1], caps[1]
+
+
+# --------------------------------------------------------------------------- as NLP data
+
+SLOT_FIELDS = ("scale", "c2", "c3", "A", "B", "C", "f_ecc", "a", "r")
+"""One age group's surface as numbers: ``scale`` = weight · strength · legs · c1 · m g h
+(N·m), then the angle's c2, c3 and the velocity curve's A = 2 c4 c5, B = c5 − 3 c4,
+C = 2 c5 − 4 c4 and eccentric f_ecc, a, r (see :func:`velocity_factor`)."""
+
+SLOTS = 2
+"""Age groups blended per joint and direction (25 < age < 55 blends two)."""
+
+COEFFICIENTS_PER_JOINT = 2 * SLOTS * len(SLOT_FIELDS)
+"""Numbers per joint: (torque sign +1 direction, then −1) × slots × fields."""
+
+
+def capacity_coefficients(
+    joint: str, subject: Any, age_years: float | None = None,
+    strength_factor: float | None = None, *, legs: int = 2,
+) -> np.ndarray:
+    """A joint's capacity surfaces for one subject as a flat vector (COEFFICIENTS_PER_JOINT,):
+    the direction whose torque is positive in our convention first, then the negative one;
+    each as SLOTS age-group slots of SLOT_FIELDS. An unused slot has scale 0 (and the first
+    slot's shape, so that it evaluates finitely).
+
+    These are the numbers :func:`capacity_from_coefficients` turns into N·m; as NLP
+    parameters they let one built problem re-solve for another subject, sex, age or
+    strength (the subject's numbers enter only here).
+    """
+    age = age_years if age_years is not None else getattr(subject, "age_years", None)
+    if strength_factor is None:
+        table: Mapping[str, float] = getattr(subject, "strength", None) or {}
+        strength_factor = table.get(joint, 1.0)
+    k = check_strength_factor(strength_factor, f"strength.{joint}")
+    if legs not in (1, 2):
+        raise InputError(f"strength: legs must be 1 or 2, got {legs}")
+    out: list[float] = []
+    for sign in (1, -1):
+        d = next(x for x in DIRECTIONS if torque_sign(joint, x) == sign)
+        groups = list(age_weights(age))
+        groups += [(groups[0][0], 0.0)] * (SLOTS - len(groups))
+        for group, w in groups:
+            s = surface(joint, d, subject.sex, group)
+            f_ecc, a, r = _eccentric_coefficients(s)
+            scale = w * k * legs * s.peak_isometric_nm(subject.mass_kg, subject.height_m)
+            out += [scale, s.c2, s.c3, 2 * s.c4 * s.c5, s.c5 - 3 * s.c4,
+                    2 * s.c5 - 4 * s.c4, f_ecc, a, r]
+    return np.asarray(out, dtype=float)
+
+
+def _velocity_from(omega: Any, A: Any, B: Any, C: Any, f_ecc: Any, a: Any, r: Any,
+                   casadi: bool) -> Any:
+    """:func:`velocity_factor` from its numbers (which may be CasADi symbols)."""
+    if casadi:
+        conc = (A + B * omega) / (A + C * omega)
+        u = -omega
+        return ca.if_else(omega >= 0, conc, f_ecc - (f_ecc - 1.0) / (1.0 + a * u + r * u * u))
+    wc = np.where(omega >= 0, omega, 0.0)
+    u = np.where(omega < 0, -omega, 0.0)
+    conc = (A + B * wc) / (A + C * wc)
+    return np.where(omega >= 0, conc, f_ecc - (f_ecc - 1.0) / (1.0 + a * u + r * u * u))
+
+
+def capacity_from_coefficients(
+    joint: str, angle_rad: Any, rate_rad_s: Any, coefficients: Any
+) -> tuple[Any, Any]:
+    """``(positive, negative)`` capacity magnitudes, N·m, of a joint from its
+    :func:`capacity_coefficients` (NumPy or CasADi, (COEFFICIENTS_PER_JOINT,)).
+
+    ``−negative ≤ τ ≤ positive`` is the joint's strength; the numbers equal
+    :func:`torque_bounds`' (the same formula, a test).
+    """
+    casadi = _is_casadi(angle_rad, rate_rad_s, coefficients)
+    q = _promote(angle_rad, casadi)
+    qd = _promote(rate_rad_s, casadi)
+    cos = ca.cos if casadi else np.cos
+    phi = anderson_angle(joint, q)
+    n = len(SLOT_FIELDS)
+    caps = []
+    for d_index, sign in enumerate((1, -1)):
+        omega = sign * qd
+        total: Any = 0.0
+        for slot in range(SLOTS):
+            base = (d_index * SLOTS + slot) * n
+            scale, c2, c3, A, B, C, f_ecc, a, r = (coefficients[base + i] for i in range(n))
+            factor = _floor(cos(c2 * (phi - c3)), casadi) * _floor(
+                _velocity_from(omega, A, B, C, f_ecc, a, r, casadi), casadi)
+            total = total + scale * factor
+        caps.append(total)
+    return caps[0], caps[1]
+
+
+def strength_scale(coefficients: Any) -> Any:
+    """The largest of a joint's two directions' isometric peaks (sum of the age slots'
+    scales), N·m, from :func:`capacity_coefficients`: a constant of the subject that
+    scales the strength rows to order one."""
+    n = len(SLOT_FIELDS)
+    peaks = [sum(coefficients[(d * SLOTS + slot) * n] for slot in range(SLOTS))
+             for d in range(2)]
+    return ca.fmax(*peaks) if _is_casadi(coefficients) else max(peaks)

@@ -28,6 +28,9 @@ Signals (column vectors):
 ``tau``            torques of ``effort_joints`` (the criterion's signal), N·m
 ``tau_human``      generalised forces at ankle, knee, hip (0 where passive), N·m
 ``torque_use``     tau_human over each joint's torque capacity (a parameter), 1
+``strength_margin`` with ``[limits] capacity``: ((cap₊ − τ) for ankle, knee, hip, then
+                   (cap₋ + τ)) over each joint's peak isometric strength: ≥ 0 for all =
+                   within the subject's strength (:mod:`sitstand.body.strength`), 1
 ``grf``            ground force on the feet (x, y), N (ankle reaction + feet weight)
 ``ground_moment``  the ground's moment on the feet about the floor point below the
                    ankle, N·m (the ankle reaction's, the feet's weight's, and the
@@ -53,6 +56,12 @@ import casadi as ca
 import numpy as np
 
 from sitstand.body.human import Subject, ThreeLinkBody, human_chain, three_link_body
+from sitstand.body.strength import (
+    COEFFICIENTS_PER_JOINT,
+    capacity_coefficients,
+    capacity_from_coefficients,
+    strength_scale,
+)
 from sitstand.dynamics.constrained import cut_open_newton_euler
 from sitstand.dynamics.newton_euler import rnea
 from sitstand.errors import InputError
@@ -164,8 +173,12 @@ def cop_window(scenario: Scenario, body: ThreeLinkBody | None = None) -> tuple[f
 def parameters_for(scenario: Scenario) -> np.ndarray:
     """The ``p`` values of a scenario: the chain's (or the six-bar's) numbers, the feet
     (mass, centre of mass x, ankle height, the CoP window's heel and toe distances), a
-    fixed spring stiffness, and the torque capacity of ankle, knee and hip (1 N·m where a
-    joint has no limit: its ``torque_use`` signal is then not constrained)."""
+    fixed spring stiffness, the torque capacity of ankle, knee and hip (1 N·m where a
+    joint has no limit: its ``torque_use`` signal is then not constrained) and the
+    strength surfaces of ankle, knee and hip
+    (:func:`sitstand.body.strength.capacity_coefficients`, 36 numbers a joint; always
+    there, so that a problem with ``[limits] capacity`` and its relaxation without the
+    strength rows take the same numbers; unused without)."""
     body = three_link_body(scenario.subject)
     caps = [scenario.limits.torque_max.get(j, 1.0) for j in HUMAN_JOINTS]
     spring: list[float] = []
@@ -179,7 +192,30 @@ def parameters_for(scenario: Scenario) -> np.ndarray:
     lo, hi = cop_window(scenario, body)
     foot = body.foot
     feet = [body.feet_mass_kg, foot.com_x_m, foot.ankle_height_m, -lo, hi]
-    return np.concatenate([numbers, feet, spring, caps])
+    strength = [capacity_coefficients(j, scenario.subject) for j in HUMAN_JOINTS]
+    return np.concatenate([numbers, feet, spring, caps, *strength])
+
+
+def _strength_signal(scenario: Scenario, q: Any, qd: Any, tau_human: Any) -> tuple[Any, Any]:
+    """``(strength_margin (6,), its parameter symbols)`` with ``[limits] capacity``, else
+    ``(None, the symbols)`` (unused parameters).
+
+    The margins are ``(cap₊ − τ, cap₋ + τ) / S`` for ankle, knee, hip (S: the joint's
+    largest isometric strength, a number of the subject): ≥ 0 for both = within strength.
+    Written without dividing by the capacity: where a capacity sits at its floor (the
+    hip's flexors when seated) τ / cap would have derivatives a hundred times the rest
+    and IPOPT took hundreds of iterations. Smooth (the capacities are C² in θ̇ and C^∞ in
+    θ), so IPOPT's derivatives stay exact."""
+    symbols = [ca.SX.sym(f"strength_{j}", COEFFICIENTS_PER_JOINT) for j in HUMAN_JOINTS]
+    if not scenario.limits.capacity:
+        return None, symbols
+    pos, neg = [], []
+    for i, j in enumerate(HUMAN_JOINTS):
+        up, down = capacity_from_coefficients(j, q[i], qd[i], symbols[i])
+        scale = strength_scale(symbols[i])
+        pos.append((up - tau_human[i]) / scale)
+        neg.append((down + tau_human[i]) / scale)
+    return ca.vertcat(*pos, *neg), symbols
 
 
 def _feet_signals(forces0: Any, moments0: Any, g: Any) -> tuple[Any, Any, Any, list[Any]]:
@@ -237,20 +273,19 @@ def _unaided_signals(scenario: Scenario, body: ThreeLinkBody) -> tuple[ca.Functi
     effort = [HUMAN_JOINTS.index(j) for j in scenario.effort_joints]
     tau_human = result.tau * ca.DM([1.0 if j in scenario.actuated else 0.0 for j in HUMAN_JOINTS])
     caps = ca.SX.sym("torque_capacity", 3)
+    use, p_strength = _strength_signal(scenario, q, qd, tau_human)
+    outputs = [result.tau[effort], tau_human, tau_human / caps, grf, moment, margin,
+               centre_of_mass(chain_sym, q)[:2]]
+    names = ["tau", "tau_human", "torque_use", "grf", "ground_moment", "cop_margin", "com"]
+    if use is not None:
+        outputs.append(use)
+        names.append("strength_margin")
     function = ca.Function(
         "unaided_signals",
-        [q, qd, qdd, ca.vertcat(p_chain, *p_feet, caps)],
-        [
-            result.tau[effort],
-            tau_human,
-            tau_human / caps,
-            grf,
-            moment,
-            margin,
-            centre_of_mass(chain_sym, q)[:2],
-        ],
+        [q, qd, qdd, ca.vertcat(p_chain, *p_feet, caps, *p_strength)],
+        outputs,
         ["q", "qd", "qdd", "p"],
-        ["tau", "tau_human", "torque_use", "grf", "ground_moment", "cop_margin", "com"],
+        names,
     )
     return function, parameters_for(scenario)
 
@@ -350,11 +385,13 @@ def _aided_signals(
     com = centre_of_mass(closed_sym.chain, q, links=list(HUMAN_JOINTS))[:2]
     caps = ca.SX.sym("torque_capacity", 3)
     tau_human = tau_all[:3] * human_mask
-    inputs = [th, thd, thdd, ca.vertcat(p_closed, *p_feet, *p_spring, caps)]
+    use, p_strength = _strength_signal(scenario, th, thd, tau_human)
+    inputs = [th, thd, thdd, ca.vertcat(p_closed, *p_feet, *p_spring, caps, *p_strength)]
     input_names = ["q", "qd", "qdd", "p"]
     if z_parts:
         inputs.append(ca.vertcat(*z_parts))
         input_names.append("z")
+    extra_out, extra_names = ([use], ["strength_margin"]) if use is not None else ([], [])
     function = ca.Function(
         "aided_signals",
         inputs,
@@ -373,6 +410,7 @@ def _aided_signals(
             q,
             qd,
             qdd,
+            *extra_out,
         ],
         input_names,
         [
@@ -390,6 +428,7 @@ def _aided_signals(
             "q_full",
             "qd_full",
             "qdd_full",
+            *extra_names,
         ],
     )
     q_full = ca.SX.sym("q_full", 5)
@@ -412,6 +451,10 @@ def _constraints(scenario: Scenario, closed: ClosedChain | None) -> list[Any]:
             signal="torque_use",
             names=HUMAN_JOINTS,
         )
+    if scenario.limits.capacity:
+        # Within the person's strength, in both directions of every joint.
+        out.append(SignalConstraint("joint torques within strength",
+                                    lambda s: s["strength_margin"], 0.0, np.inf))
     if scenario.feet == "contact":
         # The feet stand on the floor: they push (F_y >= 0), the centre of pressure stays
         # between heel and toe, and the floor's friction holds them.

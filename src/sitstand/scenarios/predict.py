@@ -64,6 +64,14 @@ class Predictor:
     (``start_from``) and the default start. The summary's
     ``solver.feet_contact_rows`` says which: ``"relaxed"`` (inactive, verified),
     ``"imposed"`` or ``"none"`` (pinned feet).
+
+    **Strength rows likewise** (``[limits] capacity``): six rows per sample whose
+    capacities are costly to evaluate and, from random starts, hard to satisfy (hundreds
+    of iterations where the relaxed problem takes ten). The relaxed problem leaves them out
+    too; the audit checks the relaxed optimum's torques against the subject's strength on
+    the dense grid (:func:`sitstand.body.strength.torque_bounds`), and a weak person's
+    full problem starts from the strong person's optima. ``solver.strength_rows`` says
+    ``"relaxed"``, ``"imposed"`` or ``"none"`` (capacity off).
     """
 
     scenario: Scenario
@@ -132,6 +140,11 @@ class Predictor:
                 solved = sorted((r for r in results if r.success), key=lambda r: r.objective)
                 more = [(f"the relaxed optimum {k + 1}", _motion(r))
                         for k, r in enumerate(solved[:RELAXED_OPTIMA])]
+                if sc.limits.capacity:
+                    # A relaxed optimum beyond the person's strength is a poor start:
+                    # measured on the unaided preset with capacity at strengths 1.0 and
+                    # 0.8, 156-500 iterations from it against 20-24 from the default start.
+                    more = []
                 n_full = 1 if solved else n_starts
                 results = self._solve_all(sc, numbers, n_full, processes, [*more, *others])
                 best = _best(results)
@@ -153,7 +166,8 @@ class Predictor:
                 cop = {"min": float(reported.min()), "max": float(reported.max())}
         build_time = self.build_time_s + (self.relaxed.build_time_s if self.relaxed else 0.0)
         summary = _summary(sc, self.model, best, results, trajectory, build_time, wall)
-        summary["solver"]["feet_contact_rows"] = rows
+        summary["solver"]["feet_contact_rows"] = rows if sc.feet == "contact" else "none"
+        summary["solver"]["strength_rows"] = rows if sc.limits.capacity else "none"
         summary.update(_capacity_use(sc, trajectory))
         summary.update(_validity_summary(sc, best, checks, cop))
         return Prediction(sc, best, results, trajectory, summary, checks)
@@ -200,7 +214,7 @@ class Predictor:
                                dense_times(pr.samples, pr.dense_factor))
         signals = ev["signals"]
         checks = audit(scenario, self.model, ev["t"], ev["q"], signals,
-                       np.asarray(P[: compiled.n_p], dtype=float), best.design)
+                       np.asarray(P[: compiled.n_p], dtype=float), best.design, ev["qd"])
         fy = signals["grf"][:, 1]
         with np.errstate(divide="ignore", invalid="ignore"):
             cop = signals["ground_moment"][:, 0][fy > 0] / fy[fy > 0]
@@ -270,8 +284,10 @@ def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
     start = time.perf_counter()
     model = scenario_model(scenario)
     relaxed = None
-    if scenario.feet == "contact":
-        loose = replace(scenario, feet="pin", feet_grf_y_min_N=None)  # no feet rows
+    if scenario.feet == "contact" or scenario.limits.capacity:
+        loose = replace(scenario, limits=replace(scenario.limits, capacity=False))
+        if scenario.feet == "contact":
+            loose = replace(loose, feet="pin", feet_grf_y_min_N=None)  # no feet rows
         loose_model = scenario_model(loose)
         relaxed = Predictor(scenario, loose_model, _problem(loose, loose_model), 0.0, jit=jit)
     predictor = Predictor(scenario, model, _problem(scenario, model), 0.0, relaxed, jit)

@@ -49,11 +49,21 @@ class Boundary:
 
 @dataclass(frozen=True)
 class Limits:
-    """Joint ranges (rad, (3,) each) and constant torque capacities (N·m, by joint name)."""
+    """Joint ranges (rad, (3,) each), constant torque capacities (N·m, by joint name) and
+    the person's strength.
+
+    Attributes:
+        capacity: hold every actuated human joint's torque within the subject's strength,
+            ``−capacity_neg(θ, θ̇) ≤ τ ≤ capacity_pos(θ, θ̇)`` (:mod:`sitstand.body.strength`:
+            Anderson et al. 2007, both legs, the subject's sex, age and strength factors),
+            on every sample (and audited on the dense grid). Off by default: every run
+            *reports* its capacity use either way.
+    """
 
     q_min: np.ndarray
     q_max: np.ndarray
     torque_max: dict[str, float] = field(default_factory=dict)
+    capacity: bool = False
 
 
 @dataclass(frozen=True)
@@ -297,7 +307,7 @@ def parse_scenario(
 
     lim = data.get("limits", {})
     inputs.table(lim, f"{s}: limits")
-    inputs.known(lim, {"q_min_deg", "q_max_deg", "torque_max_Nm"}, f"{s}: limits")
+    inputs.known(lim, {"q_min_deg", "q_max_deg", "torque_max_Nm", "capacity"}, f"{s}: limits")
     q_min = np.radians(_vec3(lim.get("q_min_deg", [0.0, -5.0, -150.0]), f"{s}: limits.q_min_deg"))
     q_max = np.radians(_vec3(lim.get("q_max_deg", [150.0, 150.0, 30.0]), f"{s}: limits.q_max_deg"))
     if np.any(q_min >= q_max):
@@ -311,7 +321,10 @@ def parse_scenario(
                 f"{s}: limits.torque_max_Nm.{joint}: unknown joint (use {', '.join(HUMAN_JOINTS)})"
             )
         torque_max[joint] = inputs.positive(value, f"{s}: limits.torque_max_Nm.{joint}")
-    limits = Limits(q_min, q_max, torque_max)
+    capacity = lim.get("capacity", False)
+    if not isinstance(capacity, bool):
+        raise InputError(f"{s}: limits.capacity: must be true or false, got {capacity!r}")
+    limits = Limits(q_min, q_max, torque_max, capacity)
     for label, q in (("q_start_deg", boundary.q_start), ("q_end_deg", boundary.q_end)):
         outside = [
             HUMAN_JOINTS[i] for i in range(3) if not q_min[i] - 1e-12 <= q[i] <= q_max[i] + 1e-12

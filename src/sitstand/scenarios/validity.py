@@ -92,6 +92,7 @@ def audit(
     signals: dict[str, np.ndarray],
     parameters: np.ndarray,
     design: dict[str, float],
+    qd: np.ndarray | None = None,
 ) -> list[Check]:
     """Every physical check of one motion.
 
@@ -102,6 +103,8 @@ def audit(
             :mod:`sitstand.scenarios.model`).
         parameters: the signals' ``p`` values, (n_p,).
         design: the co-design's values (name -> value), for the loop's closure.
+        qd: (M, 3) the human's angular rates, rad/s: needed with ``[limits] capacity``
+            (the strength depends on the rate).
     """
     checks = [_finite(t, q, signals)]
     feet_apply = scenario.feet == "contact"
@@ -135,6 +138,9 @@ def audit(
         checks.append(_closure(model, t, signals["q_full"], parameters, design))
     if scenario.limits.torque_max:
         checks.append(_capacities(scenario, t, signals["tau_human"]))
+    if scenario.limits.capacity:
+        assert qd is not None, "the strength check needs the rates"
+        checks.append(_strength(scenario, t, q, qd, signals["tau_human"]))
     return checks
 
 
@@ -245,3 +251,21 @@ def _capacities(scenario: Scenario, t: np.ndarray, tau: np.ndarray) -> Check:
     ok = bool(use[i, k] <= 1.0 + RATIO_TOL)
     return Check("torque capacities", ok, float(use[i, k]), 1.0, _at(t, i), "(|tau|/capacity)",
                  True, f"{joints[k]} at {100 * use[i, k]:.1f} % of {caps[joints[k]]:g} N·m")
+
+
+def _strength(scenario: Scenario, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
+              tau: np.ndarray) -> Check:
+    """Every actuated joint's torque within the subject's strength at its angle and rate
+    (:func:`sitstand.body.strength.torque_bounds`, NumPy: not the NLP's expression), as the
+    largest ``|τ| / strength`` in the direction of the torque's sign."""
+    from sitstand.body.strength import torque_bounds
+
+    use = np.zeros_like(tau)
+    for k, j in enumerate(HUMAN_JOINTS):
+        lower, upper = torque_bounds(j, q[:, k], qd[:, k], scenario.subject)
+        use[:, k] = np.where(tau[:, k] >= 0, tau[:, k] / upper, tau[:, k] / lower)
+    i, k = np.unravel_index(int(np.argmax(use)), use.shape)
+    ok = bool(use[i, k] <= 1.0 + RATIO_TOL)
+    return Check("joint torques within strength", ok, float(use[i, k]), 1.0, _at(t, i),
+                 "(|tau|/strength)", True,
+                 f"{HUMAN_JOINTS[k]} at {100 * use[i, k]:.1f} % of its strength")
