@@ -88,6 +88,7 @@ def main(argv: list[str] | None = None) -> None:
 
 
 # Sub-commands register themselves on import.
+from sitstand.cli import cycle as _cycle  # noqa: E402,F401
 from sitstand.cli import demo as _demo  # noqa: E402,F401
 from sitstand.cli import derive as _derive  # noqa: E402,F401
 from sitstand.cli import design as _design  # noqa: E402,F401

@@ -179,6 +179,29 @@ class Predictor:
             results.append(related)
         return results
 
+    def evaluate(self, prediction: Prediction, s: np.ndarray) -> dict[str, Any]:
+        """A prediction's solved motion and every signal at normalised times ``s``.
+
+        Evaluated on the problem that solved it (the relaxed one when its motion was
+        verified there, ``summary["solver"]["feet_contact_rows"] == "relaxed"``), with the
+        prediction's own scenario's numbers, so that any grid (e.g. quadrature nodes) sees
+        exactly the reported motion.
+
+        Args:
+            prediction: a prediction made by this predictor.
+            s: (N,) times over the duration, 0 = start, 1 = end.
+
+        Returns:
+            as :meth:`CompiledProblem.evaluate`: ``t`` (N,) s, ``q``/``qd``/``qdd`` (N, 3)
+            and ``signals`` (name -> (N, k)).
+        """
+        rows = prediction.summary["solver"].get("feet_contact_rows")
+        solver = self.relaxed if rows == "relaxed" and self.relaxed is not None else self
+        P = solver.compiled.arguments(**_numbers(prediction.scenario))["p"]
+        return solver.compiled.evaluate(
+            np.asarray(prediction.best.x, dtype=float), P, np.asarray(s, dtype=float)
+        )
+
     def audit(
         self, scenario: Scenario, best: SolveResult, P: np.ndarray | None = None
     ) -> tuple[list[Check], dict[str, float] | None]:
