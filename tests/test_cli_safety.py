@@ -75,7 +75,7 @@ def test_dangerous_out_folders_are_refused(here: Path, out: str, reason: str) ->
 
 
 @pytest.mark.parametrize("command", [
-    ["compare"], ["design"], ["demo"],
+    ["compare"], ["design"], ["cycle"], ["demo"],
     ["validate", "--motion", "no-such.mot", "--mass", "70", "--height", "1.75"],
     ["sweep", "--spec", "no-such.toml"],
 ])

@@ -45,8 +45,8 @@ def cycle(scenario_file: str | None, lock_length: float | None, **options: Any) 
     Writes the results folder with both motions (sit_down/, rise/) and a top-level
     summary.json with spring_energy_stored_J, spring_energy_returned_J,
     energy_balance_relative_error, preload_after_sit_down_N, lock, spring,
-    within_capacity and status (also in cycle.json). Exit 1 unless both motions are
-    solved and physically valid.
+    within_capacity and status (also in cycle.json, which --json prints). Exit 1 unless
+    both motions are solved and physically valid.
 
     \b
     Example:

@@ -175,6 +175,8 @@ class Cycle:
         """The cycle's JSON-ready top-level summary (``summary.json`` of ``sitstand cycle``)."""
         hold = self.lock.hold
         return {
+            "scenario": self.rise.scenario.name,
+            "subject": self.rise.summary["subject"],
             "spring_energy_stored_J": self.stored_J,
             "spring_energy_returned_J": self.returned_J,
             "spring_energy_closed_form_J": self.closed_form_J,
