@@ -21,10 +21,14 @@ from sitstand.cli.predict import (
     subject_options,
 )
 from sitstand.errors import InputError
-from sitstand.scenarios.scenario import check_scenario
+from sitstand.scenarios.scenario import HUMAN_JOINTS as JOINTS
+from sitstand.scenarios.scenario import check_goal, check_scenario
 
 MAX_SWEEP_POINTS = 50
 """Values of --ground-points and of --stiffness-factors, each."""
+DEFAULT_GROUND_POINTS = "0.15,0.25,0.35,0.45"
+MAX_STRENGTHS = 50
+"""Strengths of --strength-sweep."""
 
 
 def number_list(text: str, option: str, positive: bool = False) -> list[float]:
@@ -43,6 +47,28 @@ def number_list(text: str, option: str, positive: bool = False) -> list[float]:
     return values
 
 
+def parse_strength_sweep(text: str, where: str = "--strength-sweep") -> tuple[str, list[float]]:
+    """``"knee=0.2:1.0:9"`` (JOINT=FIRST:LAST:COUNT) as ``("knee", [0.2, 0.3, …, 1.0])``."""
+    joint, sep, spec = text.partition("=")
+    joint = joint.strip()
+    if not sep or joint not in JOINTS:
+        raise InputError(f"{where}: {text!r}: give JOINT=FIRST:LAST:COUNT, JOINT one of "
+                         f"{', '.join(JOINTS)} (e.g. knee=0.2:1.0:9)")
+    parts = spec.split(":")
+    try:
+        first, last, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except (ValueError, IndexError):
+        raise InputError(f"{where}: {text!r}: FIRST:LAST:COUNT must be two numbers and a "
+                         "whole number (e.g. 0.2:1.0:9)") from None
+    if len(parts) != 3:
+        raise InputError(f"{where}: {text!r}: give exactly FIRST:LAST:COUNT")
+    if not (0.0 < first < last <= 2.0):
+        raise InputError(f"{where}: need 0 < FIRST < LAST <= 2, got {first:g}:{last:g}")
+    if not (2 <= count <= MAX_STRENGTHS):
+        raise InputError(f"{where}: COUNT must be within 2-{MAX_STRENGTHS}, got {count}")
+    return joint, [first + (last - first) * k / (count - 1) for k in range(count)]
+
+
 @cli.command()
 @click.option(
     "--scenario",
@@ -52,9 +78,9 @@ def number_list(text: str, option: str, positive: bool = False) -> list[float]:
 )
 @click.option(
     "--ground-points",
-    default="0.15,0.25,0.35,0.45",
-    show_default=True,
-    help="Tip positions in front of the ankle for the sweep, m.",
+    default=None,
+    help="Tip positions in front of the ankle for the sweep, m (default for the goal "
+    "min-effort: 0.15,0.25,0.35,0.45; for the other goals no sweep; \"\" for none).",
 )
 @click.option(
     "--stiffness-factors",
@@ -62,24 +88,50 @@ def number_list(text: str, option: str, positive: bool = False) -> list[float]:
     show_default=True,
     help="Multiples of the co-designed stiffness for the sweep.",
 )
+@click.option(
+    "--goal",
+    default=None,
+    help="What to design for: min-effort, no-joint-higher or within-capacity "
+    "(default: the scenario's [design] goal, min-effort).",
+)
+@click.option(
+    "--strength-sweep",
+    default=None,
+    metavar="JOINT=FIRST:LAST:COUNT",
+    help="Sweep one joint's strength factor (e.g. knee=0.2:1.0:9): can the person "
+    "rise unaided, with the device at its best, at the designed setting?",
+)
 @subject_options
 def design(
-    scenario_file: str | None, ground_points: str, stiffness_factors: str, **options: Any
+    scenario_file: str | None, ground_points: str | None, stiffness_factors: str,
+    goal: str | None,
+    strength_sweep: str | None, **options: Any,
 ) -> None:
-    """Size the spring (stiffness, preload, free length, stroke, energy, locking length),
-    check the tip's friction and load share, and sweep ground point and stiffness.
+    """Design the device for a goal (--goal: min-effort, no-joint-higher or
+    within-capacity), size its spring (stiffness, preload, free length, stroke, energy,
+    locking length), check the tip's friction and load share, sweep ground point and
+    stiffness, and, with --strength-sweep, find down to which strength the person can
+    rise unaided, with the device at its best and at the designed setting
+    (feasibility.json).
 
     Every sweep point is solved warm from the co-designed rise and from the unaided one
     (the headline's starts); the co-designed point itself is the sweep's last row
     (co_designed = True) and reproduces the headline's objective.
 
     \b
-    Example:
+    Examples:
       sitstand design --mass 70 --height 1.75 --out out/design
+      sitstand design --goal within-capacity --strength knee=0.5 --out out/weak-knee
+      sitstand design --goal within-capacity --strength-sweep knee=0.2:1.0:9 --out out/sweep
     """
-    grounds = number_list(ground_points, "--ground-points")
+    chosen_goal = check_goal(goal, "--goal") if goal is not None else None
+    sweep = parse_strength_sweep(strength_sweep) if strength_sweep is not None else None
     factors = number_list(stiffness_factors, "--stiffness-factors", positive=True)
     unaided, aided = comparison_pair("spring", scenario_file)
+    chosen_goal = chosen_goal or aided.design_goal
+    if ground_points is None:
+        ground_points = DEFAULT_GROUND_POINTS if chosen_goal == "min-effort" else ""
+    grounds = [] if ground_points.strip() == "" else number_list(ground_points, "--ground-points")
     if aided.device is None or aided.device.force != "spring":
         raise InputError(f"--scenario: {aided.name}: design needs a device with force = 'spring'")
     o = Common(**options)
@@ -91,57 +143,70 @@ def design(
     from sitstand.report import write_results  # heavy: only once the input is good
     from sitstand.report.prediction import run_result
     from sitstand.report.run import json_ready
-    from sitstand.scenarios.design import design_device, sweep_csv
+    from sitstand.scenarios.design import design_study, sweep_csv
     from sitstand.scenarios.predict import comparison
 
     out = claim_out(o.out_dir, o.overwrite)
     reporter = Reporter(o.quiet or o.as_json)
     without, with_device = reporter.solve_pair(unaided, aided, o)
-    result = design_device(
+    study = design_study(
+        without,
         with_device,
-        without.summary["peak_abs_torque_Nm"]["knee"],
+        chosen_goal,
         grounds,
         factors,
+        strength_sweep=sweep,
+        starts=o.starts,
         progress=reporter.step,
-        also_from=[without],  # the headline's starts: its co-design and the unaided rise
     )
-    record = json_ready(
-        {"design": result.as_dict(), "comparison": comparison(without, with_device)}
-    )
-    summary = {
-        **with_device.summary,
-        "design_spring": record["design"]["spring"],
-        "design_tip": record["design"]["tip"],
-    }
-    runs = {"unaided": run_result(without, "unaided"), "aided": run_result(with_device, "aided")}
+    chosen = study.goal.prediction
+    record = json_ready({**study.record(), "comparison": comparison(without, chosen)})
+    summary = {**chosen.summary, "design_goal": chosen_goal, "design_verdict": study.verdict()}
+    if study.device is not None:
+        summary["design_spring"] = record["spring"]
+        summary["design_tip"] = record["tip"]
+    runs = {"unaided": run_result(without, "unaided"), "aided": run_result(chosen, "aided")}
+    extra = {"design.json": json.dumps(record, indent=2)}
+    if study.device is not None:
+        extra["design_sweep.csv"] = sweep_csv(study.device.sweep)
+    if study.feasibility is not None:
+        extra["feasibility.json"] = json.dumps(json_ready(study.feasibility.as_json()), indent=2)
+    predictions = [without, chosen]
     write_results(
         out,
         runs,
         overwrite=o.overwrite,
         comparison=record["comparison"],
         frames=o.frames,
-        solver_log=solver_log([without, with_device]),
+        solver_log=solver_log([without, with_device, *([chosen] if chosen is not with_device
+                                                      else [])]),
         progress=reporter.step,
         summary=summary,
-        extra_files={
-            "design.json": json.dumps(record, indent=2),
-            "design_sweep.csv": sweep_csv(result.sweep),
-        },
+        extra_files=extra,
+        design=record,
     )
     if not o.as_json:
-        print_verdict([without, with_device], o.quiet)
+        print_verdict(predictions, o.quiet)
     if not (o.quiet or o.as_json):
-        s, t = result.spring, result.tip
-        click.echo(
-            f"spring: k = {s.stiffness_N_m:.0f} N/m, preload {s.preload_N:.0f} N, free "
-            f"length {s.free_length_m:.3f} m, stroke {s.stroke_m:.3f} m, locking length "
-            f"{s.locking_length_m:.3f} m, energy {s.energy_J:.1f} J"
-        )
-        click.echo(
-            f"tip: peak {t.peak_body_weight_share:.0%} of body weight, needs friction "
-            f"{t.required_friction:.2f} (mu = {t.friction_mu:g}: "
-            f"{'holds' if t.holds else 'SLIPS'})"
-        )
+        click.echo(study.verdict())
+        if study.device is not None:
+            s, t = study.device.spring, study.device.tip
+            click.echo(
+                f"spring: k = {s.stiffness_N_m:.0f} N/m, preload {s.preload_N:.0f} N, free "
+                f"length {s.free_length_m:.3f} m, stroke {s.stroke_m:.3f} m, locking length "
+                f"{s.locking_length_m:.3f} m, energy {s.energy_J:.1f} J"
+            )
+            click.echo(
+                f"tip: peak {t.peak_body_weight_share:.0%} of body weight, needs friction "
+                f"{t.required_friction:.2f} (mu = {t.friction_mu:g}: "
+                f"{'holds' if t.holds else 'SLIPS'})"
+            )
+        if study.feasibility is not None:
+            f = study.feasibility
+            for setting in f.cells:
+                low = f.lowest(setting)
+                click.echo(f"{setting}: rises down to {f.joint} strength "
+                           + (f"{low:.2f}" if low is not None else "none of the sweep's"))
     if o.as_json:
         click.echo(json.dumps(record, indent=2))
-    finish(out, with_device.summary, [without, with_device], o.quiet or o.as_json, False)
+    finish(out, chosen.summary, predictions, o.quiet or o.as_json, False)

@@ -171,12 +171,22 @@ class PeakTorque(Criterion):
         return ca.vertcat(v, -v)
 
 
+@dataclass(frozen=True)
+class PeakDeviceForce(PeakTorque):
+    """``max_t |F_device(t)|`` (N): the device's largest push, by an epigraph variable;
+    the design goal ``within-capacity``'s measure of assistance. Needs a device."""
+
+    signal: str = "device_force"
+    name = "peak_device_force"
+
+
 CRITERIA: dict[str, type[Criterion]] = {
     "dynamic_effort": DynamicEffort,
     "total_work": TotalWork,
     "torque_change": TorqueChange,
     "angular_jerk": AngularJerk,
     "peak_torque": PeakTorque,
+    "peak_device_force": PeakDeviceForce,
 }
 """Criteria by name."""
 

@@ -111,6 +111,7 @@ def write_results(
     progress: Progress | None = None,
     summary: Mapping[str, Any] | None = None,
     extra_files: Mapping[str, str] | None = None,
+    design: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write the results folder (layout in the module docstring); returns ``out_dir``.
 
@@ -127,6 +128,8 @@ def write_results(
             ``{"runs": {name: summary}}``); ``"runs"`` is added to it.
         extra_files: file name -> text, written at the top level before the folder
             appears (e.g. ``design.json``), so they share its atomicity.
+        design: a ``design`` record (``design.json``): its figures are drawn into the
+            folder and its section opens the report (:mod:`sitstand.report.design`).
 
     Raises:
         InputError: a bad output folder (see :func:`check_output_folder`), one another
@@ -170,8 +173,14 @@ def write_results(
             (partial / "solver.log").write_text(solver_log, encoding="utf-8")
         for file_name, content in (extra_files or {}).items():
             (partial / file_name).write_text(content, encoding="utf-8")
+        section = ""
+        if design is not None:
+            from sitstand.report.design import design_figures, design_section
+
+            step("design figures")
+            section = design_section(design, design_figures(partial, design))
         step("report.html")
-        text = report_html(pages, comparison, top_figures, solver_log)
+        text = report_html(pages, comparison, top_figures, solver_log, design=section)
         (partial / REPORT).write_text(text, encoding="utf-8")
         step("finishing")
     return final

@@ -221,8 +221,9 @@ def report_html(
     comparison_figures: Sequence[Path] = (),
     solver_log: str = "",
     title: str | None = None,
+    design: str = "",
 ) -> str:
-    """The whole page as HTML text."""
+    """The whole page as HTML text (``design``: a design section's HTML, shown first)."""
     names = [p.run.name for p in pages]
     title = title or ("sitstand: " + " vs ".join(names))
     several = len(pages) > 1
@@ -233,6 +234,7 @@ def report_html(
         '<link rel="icon" href="data:,">',  # no favicon request (offline, no console error)
         f"<title>{_esc(title)}</title><style>{STYLE}</style></head><body>",
         f"<h1>{_esc(title)}</h1>",
+        design,
         validity_section(pages),
     ]
     if several:

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from sitstand.device.design import SpringDesign, TipCheck, check_tip, size_spring
-from sitstand.scenarios.predict import Prediction, prepare
+from sitstand.scenarios.predict import Prediction, comparison, prepare
 
 GRAVITY = 9.81
 
@@ -99,11 +99,13 @@ def design_device(
     )
     fixed_device = replace(device, ground_x_range_m=None, stiffness_N_m=float(k or 1.0))
     fixed = replace(sc, starts=1, device=fixed_device)
-    predictor = prepare(fixed)
     grid = [(float(x), float(k or 1.0) * factor, False)
             for x in ground_points_m for factor in stiffness_factors]
+    if not grid:  # no sweep asked for: nothing to re-solve
+        return DeviceDesign(spring, tip, ())
     co_x = aided.best.design.get("ground_x_m", device.ground_x_m)
     grid.append((float(co_x), float(k or 1.0), True))
+    predictor = prepare(fixed)
     starts_from = [aided, *also_from]
     points = []
     for x, stiffness, co_designed in grid:
@@ -138,3 +140,146 @@ def sweep_csv(points: Sequence[SweepPoint]) -> str:
     for p in points:
         rows.append(",".join(str(getattr(p, h)) for h in header))
     return "\n".join(rows) + "\n"
+
+
+# --- the design study: a goal, the spring, the sweeps, the verdict --------------------
+
+
+@dataclass
+class DesignStudy:
+    """Everything ``sitstand design`` finds for one person.
+
+    Attributes:
+        unaided: the person's unaided rise (strength reported, not imposed).
+        min_effort: the min-effort co-design (the headline device).
+        goal: the device designed for the chosen goal (:mod:`.goals`).
+        device: the goal design's spring, tip check and ground × stiffness sweep; None
+            when the goal needs no push at all (the spring cannot be sized).
+        feasibility: the strength sweep, if asked for.
+        unaided_within_strength: the unaided rise is possible within the person's
+            strength (from the ``within-capacity`` goal's least push ≈ 0, or the
+            unaided rise's capacity use ≤ 100 % otherwise).
+    """
+
+    unaided: Prediction
+    min_effort: Prediction
+    goal: Any
+    device: DeviceDesign | None
+    feasibility: Any = None
+
+    @property
+    def unaided_within_strength(self) -> bool:
+        if self.goal.least_push is not None and self.goal.least_push.success:
+            return float(self.goal.least_push.summary["peak_device_force_N"]) < NO_PUSH_N
+        return all(v <= 100.0 for v in self.unaided.summary["capacity_use_pct"].values())
+
+    def verdict(self) -> str:
+        """The design in one or two sentences, for the top of the report."""
+        sc = self.goal.prediction.scenario
+        subject = sc.subject
+        weak = {j: subject.strength_factor(j) for j in ("ankle", "knee", "hip")
+                if subject.strength_factor(j) != 1.0}
+        who = ("A person with " + ", ".join(f"{100 * v:.0f} % {j}" for j, v in weak.items())
+               + " strength") if weak else "This person (the model's full strength)"
+        if subject.age_years is not None:
+            who += f", aged {subject.age_years:g}"
+        p = self.goal.prediction
+        if not self.goal.met:
+            return (f"{who}: the goal {self.goal.goal} cannot be met with this device "
+                    f"within its design ranges ({p.status}: "
+                    f"{p.summary['first_failed_check'] or p.summary['solver']['message']}).")
+        if self.goal.goal == "within-capacity" and self.unaided_within_strength:
+            return (f"{who} can stand up unaided within their own strength (the least "
+                    "assistance that makes the rise possible is no push at all): the device "
+                    "is not needed for this rise.")
+        d = p.summary["design"]
+        k = d.get("stiffness_N_m", sc.device.stiffness_N_m if sc.device else None)
+        x = d.get("ground_x_m", sc.device.ground_x_m if sc.device else None)
+        use = p.summary["capacity_use_pct"]
+        top = max(use, key=lambda j: use[j])
+        higher = comparison(self.unaided, p)["any_joint_peak_higher_with_device"]
+        alone = ("cannot stand up alone within their strength; " if not
+                 self.unaided_within_strength else "")
+        return (f"{who} {alone}with the device at k = {k:.0f} N/m, tip "
+                f"{x:.2f} m in front of the ankle, peak push "
+                f"{p.summary['peak_device_force_N']:.0f} N, they can stand up "
+                f"(goal {self.goal.goal}): peak {top} use {use[top]:.0f} %, "
+                + ("no joint above its unaided peak." if not higher
+                   else "some joint above its unaided peak."))
+
+    def record(self) -> dict[str, Any]:
+        """``design.json``."""
+        out: dict[str, Any] = {
+            "verdict": self.verdict(),
+            "goal": self.goal.as_dict(),
+            "unaided_within_strength": self.unaided_within_strength,
+            "body_weight_N": self.unaided.scenario.subject.mass_kg * GRAVITY,
+            "capacity_use_pct": {
+                "unaided": self.unaided.summary["capacity_use_pct"],
+                "device (min-effort design)": self.min_effort.summary["capacity_use_pct"],
+                f"device ({self.goal.goal} design)":
+                    self.goal.prediction.summary["capacity_use_pct"],
+            },
+            "comparison": {k: v for k, v in comparison(self.unaided, self.goal.prediction)
+                           .items() if k not in ("unaided", "aided")},
+        }
+        if self.device is not None:
+            out.update(self.device.as_dict())
+        if self.feasibility is not None:
+            out["feasibility"] = self.feasibility.as_json()
+        return out
+
+
+NO_PUSH_N = 1.0
+"""A least peak push below this (N) means the person needs no device."""
+
+
+def design_study(
+    unaided: Prediction,
+    min_effort: Prediction,
+    goal: str,
+    ground_points_m: Sequence[float],
+    stiffness_factors: Sequence[float],
+    strength_sweep: tuple[str, Sequence[float]] | None = None,
+    starts: int | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> DesignStudy:
+    """Design the device for ``goal`` from the person's two headline rises.
+
+    Args:
+        unaided, min_effort: the unaided rise and the min-effort co-design of the same
+            person and task (as ``compare --device spring`` solves them).
+        goal: one of :data:`sitstand.scenarios.goals.GOALS`.
+        ground_points_m, stiffness_factors: the goal design's sweep (see
+            :func:`design_device`); empty ground points skip it.
+        strength_sweep: ``(joint, strengths)`` for :func:`.feasibility.strength_sweep`,
+            with the goal design's spring and the min-effort one as fixed settings.
+    """
+    from sitstand.scenarios.cycle import spring_of
+    from sitstand.scenarios.feasibility import strength_sweep as sweep
+    from sitstand.scenarios.goals import GoalDesign, design_for_goal
+
+    aided = min_effort.scenario
+    if goal == "min-effort":
+        chosen = GoalDesign(goal, min_effort, aided)
+    else:
+        chosen = design_for_goal(aided, goal, unaided, starts=starts, progress=progress,
+                                 also_from=[min_effort])
+    device = None
+    pushes = chosen.prediction.trajectory["device_force_N"]
+    if chosen.met and float(np.max(pushes)) >= NO_PUSH_N:
+        device = design_device(chosen.prediction,
+                               unaided.summary["peak_abs_torque_Nm"]["knee"],
+                               ground_points_m if ground_points_m else (),
+                               stiffness_factors if ground_points_m else (),
+                               progress=progress, also_from=[unaided])
+    feasibility = None
+    if strength_sweep is not None:
+        joint, strengths = strength_sweep
+        fixed = {"device_min_effort": spring_of(min_effort)}
+        if device is not None and goal != "min-effort":
+            fixed = {"device_fixed": spring_of(chosen.prediction), **fixed}
+        else:
+            fixed = {"device_fixed": spring_of(min_effort)}
+        feasibility = sweep(aided, joint, strengths, fixed, starts=1, progress=progress)
+    return DesignStudy(unaided, min_effort, chosen, device, feasibility)

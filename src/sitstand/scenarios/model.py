@@ -257,6 +257,7 @@ def structure_key(scenario: Scenario) -> str:
         seed=0,
         limits=replace(scenario.limits, torque_max={k: 0.0 for k in scenario.limits.torque_max}),
         cop_x_window_m=None,
+        design_goal="min-effort",  # what `design` does with the scenario, not its problem
         # a fixed duration is a number of every solve; a free one's bounds are structure
         duration_s=0.0 if scenario.duration_range_s is None else scenario.duration_s,
     )

@@ -40,6 +40,8 @@ from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, load_scenario
 from sitstand.scenarios.validity import Check, audit, dense_times, verdict
 
 GRAVITY = 9.81
+PEAK_TOLERANCE = 1e-6
+"""Relative margin within which an aided peak torque counts as not higher than unaided."""
 DENSE_SAMPLES = 201
 """Samples of the reported trajectory (uniform in time, both ends included)."""
 RELAXED_OPTIMA = 3
@@ -582,8 +584,10 @@ def comparison(unaided: Prediction, aided: Prediction) -> dict[str, Any]:
     out["effort_reduction_pct"] = -change(
         aided.summary["dynamic_effort_human_joints"], unaided.summary["dynamic_effort_human_joints"]
     )
+    # Higher by more than the solver's tolerance on a torque cap (1e-6 relative): a design
+    # with the unaided peaks imposed as caps (goal no-joint-higher) meets them to that.
     out["any_joint_peak_higher_with_device"] = bool(
-        any(pa[j] > pu[j] * (1 + 1e-9) for j in HUMAN_JOINTS)
+        any(pa[j] > pu[j] * (1 + PEAK_TOLERANCE) for j in HUMAN_JOINTS)
     )
     out["unaided"] = unaided.summary
     out["aided"] = aided.summary

@@ -27,6 +27,17 @@ from sitstand.io.inputs import MAX_DURATION_S, MAX_SAMPLES, MAX_SEGMENTS, MAX_ST
 HUMAN_JOINTS = ("ankle", "knee", "hip")
 DEVICE_FORCE_MODES = ("free", "push", "spring")
 FEET_MODES = ("contact", "pin")
+DESIGN_GOALS = ("min-effort", "no-joint-higher", "within-capacity")
+"""What ``sitstand design`` designs the device for (:mod:`sitstand.scenarios.goals`)."""
+
+
+def check_goal(goal: Any, where: str = "--goal") -> str:
+    """A design goal's name, or a one-line error naming ``where``."""
+    if goal not in DESIGN_GOALS:
+        raise InputError(f"{where}: unknown design goal {goal!r} (use {', '.join(DESIGN_GOALS)})")
+    return str(goal)
+
+
 FEET_FRICTION_MU = 0.5
 """Default shoe–floor friction coefficient: dry floors give 0.5–1.0, so 0.5 is the
 cautious end; a rise needs about 0.1–0.2 unaided."""
@@ -129,6 +140,8 @@ class Scenario:
         feet_friction_mu: the feet's friction coefficient (|F_x| ≤ μ F_y).
         device: the device, for ``human-device``.
         starts: multistart count; ``seed`` seeds the random starts.
+        design_goal: what ``sitstand design`` designs the device for (``[design] goal``;
+            :mod:`sitstand.scenarios.goals`); not part of a prediction.
     """
 
     name: str
@@ -153,6 +166,7 @@ class Scenario:
     feet: Literal["contact", "pin"] = "contact"
     cop_x_window_m: tuple[float, float] | None = None
     feet_friction_mu: float = FEET_FRICTION_MU
+    design_goal: str = "min-effort"
 
     def with_subject(self, subject: Subject) -> Scenario:
         return replace(self, subject=subject)
@@ -180,6 +194,7 @@ TOP = {
     "starts",
     "seed",
     "feet",
+    "design",
 }
 
 
@@ -422,6 +437,13 @@ def parse_scenario(
             f"(got {grf_min} N); a negative bound needs feet = 'pin'"
         )
 
+    design_table = data.get("design", {})
+    inputs.table(design_table, f"{s}: design")
+    inputs.known(design_table, {"goal"}, f"{s}: design")
+    goal = check_goal(design_table.get("goal", "min-effort"), f"{s}: design.goal")
+    if "design" in data and device is None:
+        raise InputError(f"{s}: design: only for model = 'human-device'")
+
     scenario = Scenario(
         name=_label(data.get("name", default_name), f"{s}: name"),
         model=model,
@@ -444,6 +466,7 @@ def parse_scenario(
         feet=feet,
         cop_x_window_m=cop_window,
         feet_friction_mu=feet_mu,
+        design_goal=goal,
     )
     check_scenario(scenario, s)
     return scenario

@@ -261,11 +261,15 @@ def _strength(scenario: Scenario, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
     from sitstand.body.strength import torque_bounds
 
     use = np.zeros_like(tau)
+    excess = np.zeros_like(tau)  # N·m beyond the strength (≤ 0 within)
     for k, j in enumerate(HUMAN_JOINTS):
         lower, upper = torque_bounds(j, q[:, k], qd[:, k], scenario.subject)
         use[:, k] = np.where(tau[:, k] >= 0, tau[:, k] / upper, tau[:, k] / lower)
+        excess[:, k] = np.maximum(tau[:, k] - upper, lower - tau[:, k])
     i, k = np.unravel_index(int(np.argmax(use)), use.shape)
-    ok = bool(use[i, k] <= 1.0 + RATIO_TOL)
+    # Held to a torque (the NLP's rows are torques over the joint's peak strength), not a
+    # ratio: 1e-6 of a small capacity is below what the solver's 1e-6 guarantees.
+    ok = bool(excess.max() <= MOMENT_TOL_NM)
     return Check("joint torques within strength", ok, float(use[i, k]), 1.0, _at(t, i),
                  "(|tau|/strength)", True,
                  f"{HUMAN_JOINTS[k]} at {100 * use[i, k]:.1f} % of its strength")

@@ -1,0 +1,198 @@
+"""Can this person stand up? A sweep of one joint's strength against device settings.
+
+For each strength factor of one joint (the subject's other joints as they are) and each
+*setting*, the rise is predicted with the subject's strength imposed
+(``[limits] capacity``) and is *possible* when it is a solved, physically valid rise:
+
+* ``unaided`` — the unaided rise of the same task;
+* ``device_best`` — the device co-designed for that strength: the least peak push within
+  strength (the first solve of the ``within-capacity`` goal, :mod:`.goals`); possible iff
+  some setting in the device's design ranges makes the rise possible;
+* fixed settings — a given spring (stiffness, free length, ground point), e.g. the one
+  designed for the nominal subject, nothing co-designed.
+
+**Monotone by witness, never by assumption.** A motion within a weaker person's strength
+is within a stronger one's (the capacity grows with the strength factor). The sweep runs
+from the weakest strength up; once a strength is possible, its motion is audited against
+the next stronger person before anything is solved: if the audit passes, that motion is
+the stronger person's *witness* (``how = "witness"``) and no solve is needed; otherwise
+the stronger person is solved, warm from it. So a stronger person never fails where a
+weaker one rises (a test), and every "possible" is backed by a motion that passed every
+check for that person. Below the weakest possible strength each "not possible" is the
+solver's (from its default start and the next stronger person's motion): a local solver
+that finds no feasible point does not prove that none exists, and the table says
+``how = "solved"`` for those too.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from sitstand.body.human import Subject
+from sitstand.errors import InputError
+from sitstand.scenarios.cycle import Spring
+from sitstand.scenarios.goals import least_push, with_capacity
+from sitstand.scenarios.predict import Prediction, Predictor, prepare, unaided_twin
+from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
+
+@dataclass(frozen=True)
+class Cell:
+    """One strength × setting: possible or not, how it was decided, and its capacity use.
+
+    Attributes:
+        strength: the joint's strength factor.
+        possible: a solved, physically valid rise within strength exists (found).
+        how: ``"solved"`` or ``"witness"`` (a weaker person's motion, audited).
+        status: the prediction's status.
+        capacity_use_pct: peak use per joint, % (of the motion found, possible or not).
+        peak_device_force_N: the device's peak push (None unaided).
+        wall_time_s: s.
+    """
+
+    strength: float
+    possible: bool
+    how: str
+    status: str
+    capacity_use_pct: dict[str, float]
+    peak_device_force_N: float | None
+    wall_time_s: float
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """The strength sweep: ``cells[setting][k]`` for ``strengths[k]``."""
+
+    joint: str
+    strengths: tuple[float, ...]
+    cells: dict[str, tuple[Cell, ...]]
+    fixed_settings: dict[str, Spring] = field(default_factory=dict)
+
+    def possible(self, setting: str) -> list[bool]:
+        return [c.possible for c in self.cells[setting]]
+
+    def lowest(self, setting: str) -> float | None:
+        """The weakest strength at which the rise was possible (None: at none)."""
+        ok = [s for s, p in zip(self.strengths, self.possible(setting)) if p]
+        return min(ok) if ok else None
+
+    def as_json(self) -> dict[str, Any]:
+        """``feasibility.json``: the issue's keys, then every cell."""
+        fixed = next(iter(self.fixed_settings), None)
+        return {
+            "joint": self.joint,
+            "strengths": list(self.strengths),
+            "unaided_possible": self.possible("unaided"),
+            "device_best_possible": self.possible("device_best"),
+            "device_fixed_possible": self.possible(fixed) if fixed else None,
+            "lowest_strength_unaided": self.lowest("unaided"),
+            "lowest_strength_device": self.lowest("device_best"),
+            "lowest_strength_device_fixed": self.lowest(fixed) if fixed else None,
+            "device_fixed_setting": fixed,
+            "fixed_settings": {k: vars(v) for k, v in self.fixed_settings.items()},
+            "settings": list(self.cells),
+            "cells": {k: [vars(c) for c in v] for k, v in self.cells.items()},
+            "possible_means": "a solved, physically valid rise with every joint's torque "
+                              "within the subject's strength (capacity imposed and audited)",
+        }
+
+
+def fixed_spring(scenario: Scenario, spring: Spring) -> Scenario:
+    """A spring scenario on a given spring: stiffness and ground point as parameters, the
+    free length a design variable with equal bounds (nothing co-designed)."""
+    device = scenario.device
+    assert device is not None and device.force == "spring"
+    return replace(scenario, device=replace(
+        device, stiffness_N_m=spring.stiffness_N_m, ground_x_m=spring.ground_x_m,
+        ground_x_range_m=None,
+        free_length_range_m=(spring.free_length_m, spring.free_length_m)))
+
+
+def strength_sweep(
+    aided: Scenario,
+    joint: str,
+    strengths: Sequence[float],
+    fixed_settings: Mapping[str, Spring] | None = None,
+    starts: int = 1,
+    progress: Callable[[str], None] | None = None,
+    start_from: Sequence[Prediction] = (),
+) -> Feasibility:
+    """Sweep ``joint``'s strength factor over ``strengths`` for every setting.
+
+    Args:
+        aided: a spring scenario (its subject is the person; its design ranges bound
+            ``device_best``).
+        fixed_settings: name -> spring (e.g. ``{"device_fixed": the design's spring}``).
+        starts: seeded starts per solve (besides the warm ones).
+        start_from: further starts of every solve (predictions of the same task).
+    """
+    if joint not in HUMAN_JOINTS:
+        raise InputError(f"strength sweep: unknown joint {joint!r}")
+    order = sorted(float(s) for s in strengths)
+    say = progress or (lambda _: None)
+    scenarios: dict[str, Scenario] = {
+        "unaided": with_capacity(unaided_twin(aided)),
+        "device_best": least_push(aided),
+    }
+    for name, spring in (fixed_settings or {}).items():
+        scenarios[name] = with_capacity(fixed_spring(aided, spring))
+    cells: dict[str, tuple[Cell, ...]] = {}
+    for name, sc in scenarios.items():
+        predictor = prepare(sc)
+        cells[name] = tuple(_sweep_setting(predictor, sc, joint, order, starts, start_from,
+                                           lambda text, n=name: say(f"{n}: {text}")))
+    return Feasibility(joint, tuple(order), cells, dict(fixed_settings or {}))
+
+
+def _person(sc: Scenario, joint: str, factor: float) -> Scenario:
+    subject: Subject = sc.subject
+    return sc.with_subject(replace(subject, strength={**subject.strength, joint: factor}))
+
+
+def _sweep_setting(
+    predictor: Predictor, sc: Scenario, joint: str, order: list[float], starts: int,
+    start_from: Sequence[Prediction], say: Callable[[str], None],
+) -> list[Cell]:
+    out: list[Cell] = []
+    witness: Prediction | None = None  # the weakest possible motion found so far
+    for factor in order:
+        person = _person(sc, joint, factor)
+        t0 = time.perf_counter()
+        if witness is not None:
+            checks, _ = predictor.audit(person, witness.best)
+            if checks and all(c.ok or not c.applies for c in checks):
+                use = _use(predictor, person, witness)
+                out.append(Cell(factor, True, "witness", "solved", use,
+                                witness.summary["peak_device_force_N"],
+                                time.perf_counter() - t0))
+                say(f"{joint} {factor:.2f}: possible (the weaker person's motion)")
+                continue
+        warm = [witness] if witness is not None else []
+        p = predictor.predict(person, starts=starts, processes=1,
+                              start_from=[*warm, *start_from])
+        if p.success:
+            witness = p
+        out.append(Cell(factor, p.success, "solved", p.status,
+                        p.summary["capacity_use_pct"], p.summary["peak_device_force_N"],
+                        time.perf_counter() - t0))
+        say(f"{joint} {factor:.2f}: {'possible' if p.success else p.status}")
+    return out
+
+
+def _use(predictor: Predictor, person: Scenario, motion: Prediction) -> dict[str, float]:
+    """The capacity use of a motion for another person (the witness's, for the stronger)."""
+    from sitstand.body.strength import torque_bounds
+
+    traj = motion.trajectory
+    out = {}
+    for j in HUMAN_JOINTS:
+        tau = traj.get(f"{j}_tau_Nm", np.zeros_like(traj["time_s"]))
+        lower, upper = torque_bounds(j, traj[f"{j}_q_rad"], traj[f"{j}_qd_rad_s"],
+                                     person.subject)
+        use = np.where(tau >= 0, tau / upper, tau / lower)
+        out[j] = float(100.0 * np.max(use))
+    return out
