@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(BIN)/sitstand demo --out out/demo --overwrite  # replaces only a folder sitstand wrote
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/mypy src
 
 test: lint chromium

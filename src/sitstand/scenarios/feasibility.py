@@ -40,6 +40,7 @@ from sitstand.scenarios.goals import least_push, with_capacity
 from sitstand.scenarios.predict import Prediction, Predictor, prepare, unaided_twin
 from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
 
+
 @dataclass(frozen=True)
 class Cell:
     """One strength × setting: possible or not, how it was decided, and its capacity use.
@@ -143,8 +144,12 @@ def strength_sweep(
     cells: dict[str, tuple[Cell, ...]] = {}
     for name, sc in scenarios.items():
         predictor = prepare(sc)
+
+        def tell(text: str, setting: str = name) -> None:
+            say(f"{setting}: {text}")
+
         cells[name] = tuple(_sweep_setting(predictor, sc, joint, order, starts, start_from,
-                                           lambda text, n=name: say(f"{n}: {text}")))
+                                           tell))
     return Feasibility(joint, tuple(order), cells, dict(fixed_settings or {}))
 
 

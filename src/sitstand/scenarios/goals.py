@@ -31,8 +31,8 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from sitstand.scenarios.predict import Prediction, prepare
-from sitstand.scenarios.scenario import DESIGN_GOALS as GOALS
 from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, check_goal
+
 ASSISTANCE_MARGIN = 0.02
 """Relative slack on the least peak push in the second solve of ``within-capacity``."""
 LEAST_PUSH_EFFORT_WEIGHT = 1e-6

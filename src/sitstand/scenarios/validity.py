@@ -262,10 +262,10 @@ def _strength(scenario: Scenario, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
 
     use = np.zeros_like(tau)
     excess = np.zeros_like(tau)  # N·m beyond the strength (≤ 0 within)
-    for k, j in enumerate(HUMAN_JOINTS):
-        lower, upper = torque_bounds(j, q[:, k], qd[:, k], scenario.subject)
-        use[:, k] = np.where(tau[:, k] >= 0, tau[:, k] / upper, tau[:, k] / lower)
-        excess[:, k] = np.maximum(tau[:, k] - upper, lower - tau[:, k])
+    for c, j in enumerate(HUMAN_JOINTS):
+        lower, upper = torque_bounds(j, q[:, c], qd[:, c], scenario.subject)
+        use[:, c] = np.where(tau[:, c] >= 0, tau[:, c] / upper, tau[:, c] / lower)
+        excess[:, c] = np.maximum(tau[:, c] - upper, lower - tau[:, c])
     i, k = np.unravel_index(int(np.argmax(use)), use.shape)
     # Held to a torque (the NLP's rows are torques over the joint's peak strength), not a
     # ratio: 1e-6 of a small capacity is below what the solver's 1e-6 guarantees.
