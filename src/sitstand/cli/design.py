@@ -163,8 +163,8 @@ def design(
     record = json_ready({**study.record(), "comparison": comparison(without, chosen)})
     summary = {**chosen.summary, "design_goal": chosen_goal, "design_verdict": study.verdict()}
     if study.device is not None:
-        summary["design_spring"] = record["spring"]
-        summary["design_tip"] = record["tip"]
+        summary["design_spring"] = record["design"]["spring"]
+        summary["design_tip"] = record["design"]["tip"]
     runs = {"unaided": run_result(without, "unaided"), "aided": run_result(chosen, "aided")}
     extra = {"design.json": json.dumps(record, indent=2)}
     if study.device is not None:

@@ -26,8 +26,9 @@ FEASIBILITY_FIGURE = "feasibility.png"
 def design_figures(folder: Path, record: Mapping[str, Any]) -> list[Path]:
     """Draw the sweep's and the strength sweep's figures into ``folder``."""
     out = []
-    if record.get("sweep"):
-        out.append(_sweep_figure(folder / SWEEP_FIGURE, record["sweep"]))
+    sweep = record.get("design", {}).get("sweep")
+    if sweep:
+        out.append(_sweep_figure(folder / SWEEP_FIGURE, sweep))
     if record.get("feasibility"):
         out.append(_feasibility_figure(folder / FEASIBILITY_FIGURE, record["feasibility"]))
     return out
@@ -101,7 +102,7 @@ def design_section(record: Mapping[str, Any], figures: Sequence[Path]) -> str:
         ["any joint peak higher with the device",
          record["comparison"]["any_joint_peak_higher_with_device"]],
     ]))
-    spring = record.get("spring")
+    spring = record.get("design", {}).get("spring")
     if spring:
         body_weight = record.get("body_weight_N")
         share = (spring["peak_force_N"] / body_weight) if body_weight else None

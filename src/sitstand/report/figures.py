@@ -6,7 +6,8 @@ figure is skipped (None returned) when no run holds its series, e.g. the device'
 for an unaided run.
 
 File names (``FIGURES``): ``joint_angles.png``, ``joint_torques.png``,
-``ground_reactions.png``, ``com_cop.png``, ``device.png``, ``singularity.png``.
+``ground_reactions.png``, ``com_cop.png``, ``device.png``, ``singularity.png``,
+``capacity_use.png``.
 """
 
 from __future__ import annotations
@@ -177,6 +178,24 @@ def singularity(path: Path, runs: Sequence[RunResult]) -> Path | None:
     return _save(fig, path, "Singularity measure along the path")
 
 
+def capacity_use(path: Path, runs: Sequence[RunResult]) -> Path | None:
+    """|τ| / strength per joint over the rise (%, both legs; 100 % = the person's limit)."""
+    joints = [j for j in JOINTS[:3] if any(f"{j}_capacity_use" in r.trajectory for r in runs)]
+    if not joints:
+        return None
+    fig, axes = _figure(len(joints))
+    for ax, joint in zip(axes, joints):
+        for r, run in enumerate(runs):
+            use = series(run.trajectory, f"{joint}_capacity_use")
+            if use is not None:
+                ax.plot(_time(run), 100.0 * np.asarray(use, dtype=float), STYLES[r % 4],
+                        color=COLOURS[joint], label=run.name)
+        ax.axhline(100.0, color="0.4", linewidth=0.8)
+        ax.set_ylabel(f"{joint} (%)")
+        ax.legend(fontsize=8)
+    return _save(fig, path, "Capacity use: |torque| / strength (both legs)")
+
+
 FIGURES: dict[str, Callable[[Path, Sequence[RunResult]], Path | None]] = {
     "joint_angles.png": joint_angles,
     "joint_torques.png": joint_torques,
@@ -184,6 +203,7 @@ FIGURES: dict[str, Callable[[Path, Sequence[RunResult]], Path | None]] = {
     "com_cop.png": com_cop,
     "device.png": device,
     "singularity.png": singularity,
+    "capacity_use.png": capacity_use,
 }
 """File name -> drawing function, in the report's order."""
 
@@ -194,6 +214,7 @@ CAPTIONS = {
     "com_cop.png": "Centre of mass and centre of pressure",
     "device.png": "The device's length, force and the friction its tip needs",
     "singularity.png": "Singularity measure of the closed loop",
+    "capacity_use.png": "Capacity use per joint: |torque| / strength (100 %: the limit)",
 }
 
 

@@ -223,8 +223,8 @@ class DesignStudy:
             "comparison": {k: v for k, v in comparison(self.unaided, self.goal.prediction)
                            .items() if k not in ("unaided", "aided")},
         }
-        if self.device is not None:
-            out.update(self.device.as_dict())
+        if self.device is not None:  # the layout design.json has always had
+            out["design"] = self.device.as_dict()
         if self.feasibility is not None:
             out["feasibility"] = self.feasibility.as_json()
         return out
