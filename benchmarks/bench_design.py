@@ -59,7 +59,8 @@ def run() -> list[tuple[str, float, str]]:
     fixed = {"device_fixed": spring_of(goal.prediction),
              "device_min_effort": spring_of(min_effort)}
     start = time.perf_counter()
-    sweep = strength_sweep(aided, "knee", [0.2 + 0.1 * k for k in range(9)], fixed, starts=1)
+    sweep = strength_sweep(aided, "knee", [0.2 + 0.1 * k for k in range(9)], fixed, starts=1,
+                           processes=2)
     sweep_s = time.perf_counter() - start
     rows = [
         ("(baseline) unaided rise within strength, 1 start", baseline, "s"),
@@ -68,7 +69,7 @@ def run() -> list[tuple[str, float, str]]:
          if goal.least_push else float("nan"), "N"),
         ("design --goal within-capacity --strength knee=0.52 (command)", command_s, "s"),
         ("within-capacity goal: target", GOAL_TARGET_S, "s"),
-        ("strength sweep 9 × 4 (knee 0.2-1.0)", sweep_s, "s"),
+        ("strength sweep 9 × 4 (knee 0.2-1.0), 2 processes", sweep_s, "s"),
         ("strength sweep: target", SWEEP_TARGET_S, "s"),
         ("strength sweep / baseline", sweep_s / baseline, "×"),
     ]

@@ -171,6 +171,7 @@ def test_feasibility_is_monotone_in_strength_and_backed_by_audited_motions():
         assert possible[-1]  # the model's full strength rises
     assert f.possible("unaided")[0] is False
     assert [c.how for c in f.cells["unaided"]][-2:] == ["witness", "witness"]
+    assert f.cells["unaided"][0].how == "confirmed"  # the boundary, with IPOPT's defaults
     record = f.as_json()
     json.dumps(record)
     assert record["lowest_strength_unaided"] == 0.6
@@ -179,10 +180,9 @@ def test_feasibility_is_monotone_in_strength_and_backed_by_audited_motions():
 
 
 def test_a_witness_that_fails_the_stronger_persons_audit_is_not_used(monkeypatch):
-    """The witness shortcut is an audit, not an assumption: break the audit, and the
-    stronger person is solved instead."""
+    """The witness shortcut is an audit, not an assumption: when the weaker person's
+    motion does not pass the stronger person's checks, the stronger person is solved."""
     from sitstand.scenarios import feasibility as F
-    from sitstand.scenarios.validity import Check
 
     calls = []
     original = Predictor.predict
@@ -192,11 +192,11 @@ def test_a_witness_that_fails_the_stronger_persons_audit_is_not_used(monkeypatch
         return original(self, *args, **kwargs)
 
     monkeypatch.setattr(Predictor, "predict", counting)
-    monkeypatch.setattr(Predictor, "audit", lambda self, sc, best, P=None: (
-        [Check("broken", False, 1.0, 0.0, 0.0, "")], None))
+    monkeypatch.setattr(F, "witness_holds", lambda predictor, person, witness: False)
     f = F.strength_sweep(_aided(), "knee", [0.8, 1.0], {}, starts=1)
     assert [c.how for c in f.cells["unaided"]] == ["solved", "solved"]
-    assert len(calls) == 4
+    assert f.possible("unaided") == [True, True]
+    assert len(calls) == 4  # two settings, two strengths, no confirmation (0.8 rises)
 
 
 def test_design_cli_goal_and_sweep_bad_input(tmp_path):

@@ -167,7 +167,7 @@ def design(
         summary["design_tip"] = record["design"]["tip"]
     runs = {"unaided": run_result(without, "unaided"), "aided": run_result(chosen, "aided")}
     extra = {"design.json": json.dumps(record, indent=2)}
-    if study.device is not None:
+    if study.device is not None and study.device.sweep:
         extra["design_sweep.csv"] = sweep_csv(study.device.sweep)
     if study.feasibility is not None:
         extra["feasibility.json"] = json.dumps(json_ready(study.feasibility.as_json()), indent=2)

@@ -243,6 +243,7 @@ def design_study(
     strength_sweep: tuple[str, Sequence[float]] | None = None,
     starts: int | None = None,
     progress: Callable[[str], None] | None = None,
+    processes: int = 2,
 ) -> DesignStudy:
     """Design the device for ``goal`` from the person's two headline rises.
 
@@ -254,6 +255,7 @@ def design_study(
             :func:`design_device`); empty ground points skip it.
         strength_sweep: ``(joint, strengths)`` for :func:`.feasibility.strength_sweep`,
             with the goal design's spring and the min-effort one as fixed settings.
+        processes: the strength sweep's settings side by side (forked processes).
     """
     from sitstand.scenarios.cycle import spring_of
     from sitstand.scenarios.feasibility import strength_sweep as sweep
@@ -281,5 +283,6 @@ def design_study(
             fixed = {"device_fixed": spring_of(chosen.prediction), **fixed}
         else:
             fixed = {"device_fixed": spring_of(min_effort)}
-        feasibility = sweep(aided, joint, strengths, fixed, starts=1, progress=progress)
+        feasibility = sweep(aided, joint, strengths, fixed, starts=1, progress=progress,
+                            processes=processes)
     return DesignStudy(unaided, min_effort, chosen, device, feasibility)

@@ -19,13 +19,16 @@ the stronger person's *witness* (``how = "witness"``) and no solve is needed; ot
 the stronger person is solved, warm from it. So a stronger person never fails where a
 weaker one rises (a test), and every "possible" is backed by a motion that passed every
 check for that person. Below the weakest possible strength each "not possible" is the
-solver's (from its default start and the next stronger person's motion): a local solver
-that finds no feasible point does not prove that none exists, and the table says
-``how = "solved"`` for those too.
+solver's: IPOPT with its quick infeasibility heuristic (:data:`QUICK_INFEASIBILITY`,
+20 times faster on an infeasible rise), and the one just below the weakest possible
+strength again with IPOPT's defaults, from the possible motion above it
+(``how = "confirmed"``; if that finds a rise, the next one down is confirmed too). A local
+solver that finds no feasible point does not prove that none exists.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -48,7 +51,10 @@ class Cell:
     Attributes:
         strength: the joint's strength factor.
         possible: a solved, physically valid rise within strength exists (found).
-        how: ``"solved"`` or ``"witness"`` (a weaker person's motion, audited).
+        how: ``"solved"`` (with IPOPT's quick infeasibility heuristic,
+            :data:`QUICK_INFEASIBILITY`), ``"witness"`` (a weaker person's motion, audited)
+            or ``"confirmed"`` (the strength just below the weakest possible one, solved
+            again with IPOPT's defaults).
         status: the prediction's status.
         capacity_use_pct: peak use per joint, % (of the motion found, possible or not).
         peak_device_force_N: the device's peak push (None unaided).
@@ -113,6 +119,12 @@ def fixed_spring(scenario: Scenario, spring: Spring) -> Scenario:
         free_length_range_m=(spring.free_length_m, spring.free_length_m)))
 
 
+QUICK_INFEASIBILITY = {"expect_infeasible_problem": "yes"}
+"""IPOPT's heuristic for problems expected to be infeasible: on the unaided rise within
+strength it declared knee 0.5, 0.4 and 0.3 infeasible in 48-52 iterations (0.5 s) against
+147-477 (3-11 s) without it, and solved 0.6 and 0.55 in the same iterations."""
+
+
 def strength_sweep(
     aided: Scenario,
     joint: str,
@@ -121,6 +133,7 @@ def strength_sweep(
     starts: int = 1,
     progress: Callable[[str], None] | None = None,
     start_from: Sequence[Prediction] = (),
+    processes: int = 1,
 ) -> Feasibility:
     """Sweep ``joint``'s strength factor over ``strengths`` for every setting.
 
@@ -130,6 +143,7 @@ def strength_sweep(
         fixed_settings: name -> spring (e.g. ``{"device_fixed": the design's spring}``).
         starts: seeded starts per solve (besides the warm ones).
         start_from: further starts of every solve (predictions of the same task).
+        processes: settings swept side by side in forked processes (1: in this one).
     """
     if joint not in HUMAN_JOINTS:
         raise InputError(f"strength sweep: unknown joint {joint!r}")
@@ -141,16 +155,31 @@ def strength_sweep(
     }
     for name, spring in (fixed_settings or {}).items():
         scenarios[name] = with_capacity(fixed_spring(aided, spring))
-    cells: dict[str, tuple[Cell, ...]] = {}
-    for name, sc in scenarios.items():
-        predictor = prepare(sc)
-
-        def tell(text: str, setting: str = name) -> None:
-            say(f"{setting}: {text}")
-
-        cells[name] = tuple(_sweep_setting(predictor, sc, joint, order, starts, start_from,
-                                           tell))
+    jobs = [(name, sc, joint, order, starts, tuple(start_from), say)
+            for name, sc in scenarios.items()]
+    _JOBS[:] = jobs  # inherited by forked workers: nothing but the cells is pickled
+    try:
+        if processes > 1 and "fork" in multiprocessing.get_all_start_methods():
+            with multiprocessing.get_context("fork").Pool(min(processes, len(jobs))) as pool:
+                done = pool.map(_setting_job, range(len(jobs)), chunksize=1)
+        else:
+            done = [_setting_job(k) for k in range(len(jobs))]
+    finally:
+        _JOBS.clear()
+    cells = {name: tuple(c) for name, c in zip(scenarios, done)}
     return Feasibility(joint, tuple(order), cells, dict(fixed_settings or {}))
+
+
+_JOBS: list[tuple[Any, ...]] = []
+
+
+def _setting_job(index: int) -> list[Cell]:
+    name, sc, joint, order, starts, start_from, say = _JOBS[index]
+
+    def tell(text: str) -> None:
+        say(f"{name}: {text}")
+
+    return _sweep_setting(sc, joint, order, starts, list(start_from), tell)
 
 
 def _person(sc: Scenario, joint: str, factor: float) -> Scenario:
@@ -159,36 +188,63 @@ def _person(sc: Scenario, joint: str, factor: float) -> Scenario:
 
 
 def _sweep_setting(
-    predictor: Predictor, sc: Scenario, joint: str, order: list[float], starts: int,
+    sc: Scenario, joint: str, order: list[float], starts: int,
     start_from: Sequence[Prediction], say: Callable[[str], None],
 ) -> list[Cell]:
-    out: list[Cell] = []
+    """One setting, weakest first: quick solves, witnesses, then the boundary confirmed."""
+    quick = prepare(sc, ipopt_options=QUICK_INFEASIBILITY)
+    cells: list[Cell] = []
+    motions: dict[int, Prediction] = {}  # a possible strength's motion (solved or witness)
     witness: Prediction | None = None  # the weakest possible motion found so far
-    for factor in order:
+    for i, factor in enumerate(order):
         person = _person(sc, joint, factor)
         t0 = time.perf_counter()
-        if witness is not None:
-            checks, _ = predictor.audit(person, witness.best)
-            if checks and all(c.ok or not c.applies for c in checks):
-                use = _use(predictor, person, witness)
-                out.append(Cell(factor, True, "witness", "solved", use,
-                                witness.summary["peak_device_force_N"],
-                                time.perf_counter() - t0))
-                say(f"{joint} {factor:.2f}: possible (the weaker person's motion)")
-                continue
+        if witness is not None and witness_holds(quick, person, witness):
+            cells.append(Cell(factor, True, "witness", "solved",
+                              _use(person, witness), witness.summary["peak_device_force_N"],
+                              time.perf_counter() - t0))
+            motions[i] = witness
+            say(f"{joint} {factor:.2f}: possible (the weaker person's motion)")
+            continue
         warm = [witness] if witness is not None else []
-        p = predictor.predict(person, starts=starts, processes=1,
-                              start_from=[*warm, *start_from])
+        p = quick.predict(person, starts=starts, processes=1, start_from=[*warm, *start_from])
         if p.success:
-            witness = p
-        out.append(Cell(factor, p.success, "solved", p.status,
-                        p.summary["capacity_use_pct"], p.summary["peak_device_force_N"],
-                        time.perf_counter() - t0))
+            witness = motions[i] = p
+        cells.append(_cell(factor, p, "solved", t0))
         say(f"{joint} {factor:.2f}: {'possible' if p.success else p.status}")
-    return out
+    # The quick heuristic may give up on a feasible problem: the strength just below the
+    # weakest possible one is solved again with IPOPT's defaults, from the possible
+    # motion above it, and so on down while that finds a rise.
+    boundary = min(motions) if motions else len(order)
+    careful: Predictor | None = None
+    while boundary > 0:
+        i = boundary - 1
+        careful = careful or prepare(sc)
+        t0 = time.perf_counter()
+        above = [motions[boundary]] if boundary in motions else []
+        p = careful.predict(_person(sc, joint, order[i]), starts=starts, processes=1,
+                            start_from=[*above, *start_from])
+        cells[i] = _cell(order[i], p, "confirmed", t0)
+        say(f"{joint} {order[i]:.2f}: {'possible' if p.success else p.status} (confirmed)")
+        if not p.success:
+            break
+        motions[i] = p
+        boundary = i
+    return cells
 
 
-def _use(predictor: Predictor, person: Scenario, motion: Prediction) -> dict[str, float]:
+def witness_holds(predictor: Predictor, person: Scenario, witness: Prediction) -> bool:
+    """Every check of ``person``'s scenario passes for the (weaker person's) motion."""
+    checks, _ = predictor.audit(person, witness.best)
+    return bool(checks) and all(c.ok or not c.applies for c in checks)
+
+
+def _cell(factor: float, p: Prediction, how: str, t0: float) -> Cell:
+    return Cell(factor, p.success, how, p.status, p.summary["capacity_use_pct"],
+                p.summary["peak_device_force_N"], time.perf_counter() - t0)
+
+
+def _use(person: Scenario, motion: Prediction) -> dict[str, float]:
     """The capacity use of a motion for another person (the witness's, for the stronger)."""
     from sitstand.body.strength import torque_bounds
 

@@ -83,13 +83,14 @@ class Predictor:
     relaxed: Predictor | None = None
     jit: bool = True
     _compiled: CompiledProblem | None = None
+    ipopt_options: dict[str, Any] | None = None
 
     @property
     def compiled(self) -> CompiledProblem:
         """The full problem, every constraint (built on first use)."""
         if self._compiled is None:
             start = time.perf_counter()
-            self._compiled = build(self.problem, jit=self.jit)
+            self._compiled = build(self.problem, jit=self.jit, ipopt_options=self.ipopt_options)
             self.build_time_s += time.perf_counter() - start
         return self._compiled
 
@@ -300,11 +301,17 @@ class Prediction:
         return bool(self.best.success) and self.failed_check is None
 
 
-def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
+def prepare(
+    scenario: Scenario, jit: bool = True, ipopt_options: dict[str, Any] | None = None
+) -> Predictor:
     """Build the scenario's optimisation problem (the expensive, once-per-structure step).
 
     With feet on the floor, the problem without the feet's contact rows is built now and
     the full one when a prediction first needs it (see :class:`Predictor`).
+
+    Args:
+        ipopt_options: IPOPT options over the defaults (``nlp.DEFAULT_IPOPT``) for every
+            solve of this build, e.g. ``{"expect_infeasible_problem": "yes"}``.
     """
     start = time.perf_counter()
     model = scenario_model(scenario)
@@ -314,8 +321,10 @@ def prepare(scenario: Scenario, jit: bool = True) -> Predictor:
         if scenario.feet == "contact":
             loose = replace(loose, feet="pin", feet_grf_y_min_N=None)  # no feet rows
         loose_model = scenario_model(loose)
-        relaxed = Predictor(scenario, loose_model, _problem(loose, loose_model), 0.0, jit=jit)
-    predictor = Predictor(scenario, model, _problem(scenario, model), 0.0, relaxed, jit)
+        relaxed = Predictor(scenario, loose_model, _problem(loose, loose_model), 0.0, jit=jit,
+                            ipopt_options=ipopt_options)
+    predictor = Predictor(scenario, model, _problem(scenario, model), 0.0, relaxed, jit,
+                          ipopt_options=ipopt_options)
     first = relaxed or predictor
     first.compiled  # noqa: B018 - the problem every prediction solves first, built now
     first.build_time_s = time.perf_counter() - start
