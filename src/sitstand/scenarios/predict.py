@@ -71,8 +71,9 @@ class Predictor:
     capacities are costly to evaluate and, from random starts, hard to satisfy (hundreds
     of iterations where the relaxed problem takes ten). The relaxed problem leaves them out
     too; the audit checks the relaxed optimum's torques against the subject's strength on
-    the dense grid (:func:`sitstand.body.strength.torque_bounds`), and a weak person's
-    full problem starts from the strong person's optima. ``solver.strength_rows`` says
+    the dense grid (:func:`sitstand.body.strength.torque_bounds`); if they fail, the full
+    problem starts from the default start and the named motions only (the relaxed optima
+    lie beyond the person's strength and are poor starts). ``solver.strength_rows`` says
     ``"relaxed"``, ``"imposed"`` or ``"none"`` (capacity off).
     """
 
@@ -200,7 +201,7 @@ class Predictor:
         """A prediction's solved motion and every signal at normalised times ``s``.
 
         Evaluated on the problem that solved it (the relaxed one when its motion was
-        verified there, ``summary["solver"]["feet_contact_rows"] == "relaxed"``), with the
+        verified there: ``feet_contact_rows`` or ``strength_rows`` is ``"relaxed"``), with the
         prediction's own scenario's numbers, so that any grid (e.g. quadrature nodes) sees
         exactly the reported motion.
 
@@ -212,8 +213,9 @@ class Predictor:
             as :meth:`CompiledProblem.evaluate`: ``t`` (N,) s, ``q``/``qd``/``qdd`` (N, 3)
             and ``signals`` (name -> (N, k)).
         """
-        rows = prediction.summary["solver"].get("feet_contact_rows")
-        solver = self.relaxed if rows == "relaxed" and self.relaxed is not None else self
+        info = prediction.summary["solver"]
+        relaxed = "relaxed" in (info.get("feet_contact_rows"), info.get("strength_rows"))
+        solver = self.relaxed if relaxed and self.relaxed is not None else self
         P = solver.compiled.arguments(**_numbers(prediction.scenario))["p"]
         return solver.compiled.evaluate(
             np.asarray(prediction.best.x, dtype=float), P, np.asarray(s, dtype=float)
