@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import subprocess
 import sys
@@ -162,6 +163,17 @@ def test_design_sizes_the_spring_and_sweeps(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     assert "spring: k =" in result.stdout and "needs friction" in result.stdout
     record = json.loads((out / "design.json").read_text())
+    # each run's capacity use over the rise, and the design section opening the report
+    assert (out / "aided" / "capacity_use.png").is_file()
+    assert (out / "unaided" / "capacity_use.png").is_file()
+    page = (out / "report.html").read_text()
+    assert page.index('id="design"') < page.index("<h2>Metrics</h2>")
+    assert html.escape(record["verdict"]) in page
+    # the default subject rises alone within strength; the min-effort device overloads
+    # the ankle's dorsiflexors (130 %), and the verdict says so rather than "can stand up"
+    assert record["unaided_within_strength"] is True
+    assert "can stand up alone within their strength" in record["verdict"]
+    assert "needs more than their modelled strength (ankle" in record["verdict"]
     spring = record["design"]["spring"]
     assert spring["stroke_m"] > 0 and spring["energy_J"] > 0
     assert spring["locking_length_m"] >= spring["shortest_length_m"]

@@ -29,8 +29,7 @@ from sitstand.report.tables import read_trajectory_csv
 
 RUN_FILES = ("trajectory.csv", "summary.json", "model.osim", "motion.mot", "grf.mot",
              "external_loads.xml", "joint_angles.png", "joint_torques.png",
-             "ground_reactions.png", "com_cop.png", "capacity_use.png", "animation.gif",
-             "snapshots.png")
+             "ground_reactions.png", "com_cop.png", "animation.gif", "snapshots.png")
 DEVICE_FILES = ("device.png", "singularity.png")
 
 

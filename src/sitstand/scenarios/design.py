@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from sitstand.device.design import SpringDesign, TipCheck, check_tip, size_spring
-from sitstand.scenarios.predict import Prediction, comparison, prepare
+from sitstand.scenarios.predict import PEAK_TOLERANCE, Prediction, comparison, prepare
 
 GRAVITY = 9.81
 
@@ -155,23 +155,21 @@ class DesignStudy:
         goal: the device designed for the chosen goal (:mod:`.goals`).
         device: the goal design's spring, tip check and ground × stiffness sweep; None
             when the goal needs no push at all (the spring cannot be sized).
+        alone: the unaided rise with the person's strength imposed (can they rise alone?).
         feasibility: the strength sweep, if asked for.
-        unaided_within_strength: the unaided rise is possible within the person's
-            strength (from the ``within-capacity`` goal's least push ≈ 0, or the
-            unaided rise's capacity use ≤ 100 % otherwise).
     """
 
     unaided: Prediction
     min_effort: Prediction
     goal: Any
     device: DeviceDesign | None
+    alone: Prediction
     feasibility: Any = None
 
     @property
     def unaided_within_strength(self) -> bool:
-        if self.goal.least_push is not None and self.goal.least_push.success:
-            return float(self.goal.least_push.summary["peak_device_force_N"]) < NO_PUSH_N
-        return all(v <= 100.0 for v in self.unaided.summary["capacity_use_pct"].values())
+        """The person can stand up alone within their strength (a solved, valid rise)."""
+        return self.alone.success
 
     def verdict(self) -> str:
         """The design in one or two sentences, for the top of the report."""
@@ -182,30 +180,36 @@ class DesignStudy:
         who = ("A person with " + ", ".join(f"{100 * v:.0f} % {j}" for j, v in weak.items())
                + " strength") if weak else "This person (the model's full strength)"
         if subject.age_years is not None:
-            who += f", aged {subject.age_years:g}"
+            who += f", aged {subject.age_years:g},"
+        alone = ("can stand up alone within their strength" if self.unaided_within_strength
+                 else "cannot stand up alone within their strength")
         p = self.goal.prediction
         if not self.goal.met:
-            return (f"{who}: the goal {self.goal.goal} cannot be met with this device "
+            return (f"{who} {alone}; the goal {self.goal.goal} cannot be met with this device "
                     f"within its design ranges ({p.status}: "
                     f"{p.summary['first_failed_check'] or p.summary['solver']['message']}).")
-        if self.goal.goal == "within-capacity" and self.unaided_within_strength:
-            return (f"{who} can stand up unaided within their own strength (the least "
-                    "assistance that makes the rise possible is no push at all): the device "
-                    "is not needed for this rise.")
+        pushes = float(p.summary["peak_device_force_N"] or 0.0)
+        if self.goal.goal == "within-capacity" and pushes < NO_PUSH_N:
+            return (f"{who} {alone}: the least assistance that makes the rise possible is no "
+                    "push at all, so the device is not needed for this rise.")
         d = p.summary["design"]
         k = d.get("stiffness_N_m", sc.device.stiffness_N_m if sc.device else None)
         x = d.get("ground_x_m", sc.device.ground_x_m if sc.device else None)
         use = p.summary["capacity_use_pct"]
         top = max(use, key=lambda j: use[j])
-        higher = comparison(self.unaided, p)["any_joint_peak_higher_with_device"]
-        alone = ("cannot stand up alone within their strength; " if not
-                 self.unaided_within_strength else "")
-        return (f"{who} {alone}with the device at k = {k:.0f} N/m, tip "
-                f"{x:.2f} m in front of the ankle, peak push "
-                f"{p.summary['peak_device_force_N']:.0f} N, they can stand up "
-                f"(goal {self.goal.goal}): peak {top} use {use[top]:.0f} %, "
-                + ("no joint above its unaided peak." if not higher
-                   else "some joint above its unaided peak."))
+        within = all(v <= 100.0 + 1e-3 for v in use.values())
+        higher = [j for j in ("ankle", "knee", "hip")
+                  if p.summary["peak_abs_torque_Nm"][j]
+                  > self.unaided.summary["peak_abs_torque_Nm"][j] * (1 + PEAK_TOLERANCE)]
+        strength = (f"every joint within their strength (peak {top} use {use[top]:.0f} %)"
+                    if within else
+                    f"the rise needs more than their modelled strength ({top} "
+                    f"{use[top]:.0f} %)")
+        peaks = ("no joint above its unaided peak" if not higher else
+                 "above its unaided peak: " + ", ".join(higher))
+        return (f"{who} {alone}. With the device designed for {self.goal.goal} (k = {k:.0f} "
+                f"N/m, tip {x:.2f} m in front of the ankle, peak push {pushes:.0f} N): "
+                f"{strength}; {peaks}.")
 
     def record(self) -> dict[str, Any]:
         """``design.json``."""
@@ -213,9 +217,11 @@ class DesignStudy:
             "verdict": self.verdict(),
             "goal": self.goal.as_dict(),
             "unaided_within_strength": self.unaided_within_strength,
+            "unaided_within_strength_status": self.alone.status,
             "body_weight_N": self.unaided.scenario.subject.mass_kg * GRAVITY,
             "capacity_use_pct": {
                 "unaided": self.unaided.summary["capacity_use_pct"],
+                "unaided, strength imposed": self.alone.summary["capacity_use_pct"],
                 "device (min-effort design)": self.min_effort.summary["capacity_use_pct"],
                 f"device ({self.goal.goal} design)":
                     self.goal.prediction.summary["capacity_use_pct"],
@@ -285,4 +291,9 @@ def design_study(
             fixed = {"device_fixed": spring_of(min_effort)}
         feasibility = sweep(aided, joint, strengths, fixed, starts=1, progress=progress,
                             processes=processes)
-    return DesignStudy(unaided, min_effort, chosen, device, feasibility)
+    from sitstand.scenarios.goals import with_capacity
+
+    if progress:
+        progress("can the person stand up alone within their strength?")
+    alone = prepare(with_capacity(unaided.scenario)).predict(starts=1, processes=1)
+    return DesignStudy(unaided, min_effort, chosen, device, alone, feasibility)
