@@ -29,7 +29,9 @@ def run() -> list[tuple[str, float, str]]:
     start = time.perf_counter()
     Q, QD, QDD = solver.trajectory(Th, Thd, Thdd)
     rows = [("six-bar loop kinematics (closed form + rates), 10k samples",
-             (time.perf_counter() - start) * 1e3, "ms")]
+             (time.perf_counter() - start) * 1e3, "ms"),
+            ("six-bar loop kinematics, 10k samples, best of repeats",
+             best_of(lambda: solver.trajectory(Th, Thd, Thdd)) * 1e3, "ms")]
     for method in ("nakamura", "lagrange"):
         start = time.perf_counter()
         inverse = ClosedLoopInverseDynamics.build(closed, method=method, jit=True)

@@ -171,3 +171,61 @@ def test_under_and_over_actuation_are_refused() -> None:
     with pytest.raises(InputError, match="over-actuated.*redundant = true"):
         check_actuation(over)
     check_actuation(human_device_loop(BODY, active=("ankle", "knee", "hip", "device")))
+
+
+def _reference_trajectory(solver: LoopSolver, Th: np.ndarray, Thd: np.ndarray,
+                          Thdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The path trajectory() took before it was vectorised: CasADi's closed form on the
+    symbolic parameters, then the closure-Jacobian rates (loop_rates), sample by sample."""
+    f = loop_kinematics_function(solver.closed)
+    out = [np.asarray(o).T for o in f.map(len(Th))(Th.T, Thd.T, Thdd.T, solver.p)[:3]]
+    return out[0], out[1], out[2]
+
+
+@pytest.mark.parametrize("name", ["six", "four up", "four down"])
+def test_vectorised_trajectory_equals_reference_path_and_closes(name: str) -> None:
+    rng = np.random.default_rng(14)
+    N = 400
+    t = np.linspace(0, 1, N)[:, None]
+    if name == "six":
+        solver = SIX
+        a, b = SEATED, STANDING
+        Th = a + (b - a) * t + np.radians(5) * np.sin(7 * t) * rng.uniform(-1, 1, 3)
+    else:
+        solver = FOUR if name == "four down" else LoopSolver(fourbar_loop(branch=1))
+        Th = np.linspace(-np.pi, np.pi, N)[:, None]
+    k = Th.shape[1]
+    Thd, Thdd = rng.normal(0, 2, (N, k)), rng.normal(0, 20, (N, k))
+    Q, QD, QDD = solver.trajectory(Th, Thd, Thdd)
+    assert Q.shape == QD.shape == QDD.shape == (N, solver.closed.n)
+    Q_ref, QD_ref, QDD_ref = _reference_trajectory(solver, Th, Thd, Thdd)
+    for new, ref in ((Q, Q_ref), (QD, QD_ref), (QDD, QDD_ref)):
+        assert np.max(np.abs(new - ref) / np.maximum(1.0, np.abs(ref))) < 1e-12
+    # Independent of CasADi's closed form: the loop closes (forward kinematics), and
+    # positions, rates agree with the one-sample solve and the closure-Jacobian rates.
+    assert max(solver.residual(q) for q in Q[::20]) < 1e-12
+    for i in range(0, N, 40):
+        qd, qdd = solver.rates(Q[i], Thd[i], Thdd[i])
+        assert np.allclose(Q[i], solver.solve(Th[i]), rtol=0, atol=1e-13)
+        assert np.allclose(QD[i], qd, rtol=1e-12, atol=1e-12)
+        assert np.allclose(QDD[i], qdd, rtol=1e-12, atol=1e-12)
+
+
+def test_vectorised_trajectory_rates_match_finite_differences_in_time() -> None:
+    t = np.linspace(0, 1, 2001)
+    h = t[1] - t[0]
+    a, b = SEATED[:, None], STANDING[:, None]
+    s = 3 * t**2 - 2 * t**3
+    Th = (a + (b - a) * s).T
+    Thd = ((b - a) * (6 * t - 6 * t**2)).T
+    Thdd = ((b - a) * (6 - 12 * t)).T
+    Q, QD, QDD = SIX.trajectory(Th, Thd, Thdd)
+    assert np.allclose(QD[1:-1], (Q[2:] - Q[:-2]) / (2 * h), atol=1e-5)
+    assert np.allclose(QDD[1:-1], (Q[2:] - 2 * Q[1:-1] + Q[:-2]) / h**2, atol=1e-3)
+
+
+def test_vectorised_trajectory_names_first_unreachable_sample() -> None:
+    far = human_device_loop(BODY, ground_point_x=2.5)
+    Th = np.repeat(SEATED[None, :], 5, axis=0)
+    with pytest.raises(InputError, match="reachable range"):
+        LoopSolver(far).trajectory(Th, np.zeros_like(Th), np.zeros_like(Th))

@@ -21,6 +21,10 @@ Two ways, one interface (:class:`LoopSolver`):
   the previous one plus the first-order predictor ``J_φθ Δθ``; a step that fails is cut
   in halves.
 
+With a closed form, :meth:`LoopSolver.trajectory` evaluates the closed form and its exact
+derivatives over all N samples at once in NumPy
+(:mod:`sitstand.mechanism.numpy_function`); the Newton path goes sample by sample.
+
 After every solve the residual is checked (below 1e-12 m for the closed forms in normal
 poses) and the joint ``limits`` (e.g. the device's stroke) are enforced: a loop that
 cannot close raises :class:`~sitstand.errors.InputError` naming the pose and the
@@ -47,6 +51,7 @@ from sitstand.mechanism.loop import (
     loop_rates,
     symbolic_closed_copy,
 )
+from sitstand.mechanism.numpy_function import NumpyFunction
 
 CLOSED_FORMS = ("four-bar", "shoulder-device")
 
@@ -258,8 +263,8 @@ class LoopSolver:
             raise InputError(
                 f"{closed.name}: no closed form for independent joints {self.independent}"
             )
-        if use_form:  # structure checks on the numbers (raise InputError if it does not fit)
-            closed_form_expression(closed, ca.SX.sym("theta", len(self.independent)))
+        if use_form:  # built on the numbers: raises InputError if the structure does not fit
+            self._build_closed_form(len(self.independent))
         self.uses_closed_form = use_form
         self.p = closed_parameter_vector(closed)
         self._ind = closed.indices(self.independent)
@@ -274,13 +279,37 @@ class LoopSolver:
         self._rates = ca.Function(
             "rates", [q, thd, thdd, p], [rates.qd, rates.qdd, rates.J_phi_theta, rates.det]
         )
-        if use_form:
-            th = ca.SX.sym("theta", k)
-            form = closed_form_expression(closed_sym, th)
-            self._form = ca.Function(
-                "closed_form", [th, p], [form.q, form.reach, form.reach_low, form.reach_high]
-            )
-            self._reach_label = form.reach_label
+
+    def _build_closed_form(self, k: int) -> None:
+        """The closed form and its exact rates, as NumPy evaluators over N samples.
+
+        Built on the numeric chain (this solver's parameters folded in as constants, so
+        ``cos(alpha = 0)`` and the like vanish) and evaluated by
+        :class:`~sitstand.mechanism.numpy_function.NumpyFunction`: one NumPy operation
+        per instruction on length-N arrays instead of CasADi's per-sample ``map(N)``
+        (10,000 samples: ~3 ms against ~210 ms for mapping the generic closure rates).
+
+        The rates differentiate the closed form itself (``jtimes``): q̇ = (∂q/∂θ) θ̇,
+        q̈ = (∂q/∂θ) θ̈ + ∂((∂q/∂θ) θ̇)/∂θ · θ̇. On a closed pose these equal the rates
+        from the closure Jacobian (:func:`~sitstand.mechanism.loop.loop_rates`, used by
+        :meth:`rates`) to rounding; both are singular where the branches meet.
+        """
+        th, thd, thdd = (ca.SX.sym(s, k) for s in ("theta", "theta_d", "theta_dd"))
+        form = closed_form_expression(self.closed, th)
+        qd = ca.jtimes(form.q, th, thd)
+        qdd = ca.jtimes(form.q, th, thdd) + ca.jtimes(qd, th, thd)
+        reach = [ca.SX(x) for x in (form.reach, form.reach_low, form.reach_high)]
+        # cse: the derivatives repeat the position's sines, cosines and distances.
+        self._form = NumpyFunction(ca.Function(
+            "closed_form", [th], ca.cse([form.q, *reach]),
+            ["theta"], ["q", "reach", "reach_low", "reach_high"],
+        ))
+        self._form_rates = NumpyFunction(ca.Function(
+            "closed_form_rates", [th, thd, thdd], ca.cse([form.q, qd, qdd, *reach]),
+            ["theta", "theta_d", "theta_dd"],
+            ["q", "qd", "qdd", "reach", "reach_low", "reach_high"],
+        ))
+        self._reach_label = form.reach_label
 
     # --- zeroth order ---------------------------------------------------------------
 
@@ -381,7 +410,14 @@ class LoopSolver:
         return self._closed_form_batch(theta.reshape(1, -1))[0]
 
     def _closed_form_batch(self, Theta: np.ndarray) -> np.ndarray:
-        Q, reach, low, high = _map_eval(self._form, (1,), Theta, self.p)
+        """Q (N, n) from the closed form at ``Theta`` (N, k), checked."""
+        Q, reach, low, high = self._form(Theta)
+        self._check_closed_form(Theta, Q, reach, low, high)
+        return Q
+
+    def _check_closed_form(self, Theta: np.ndarray, Q: np.ndarray, reach: np.ndarray,
+                           low: np.ndarray, high: np.ndarray) -> None:
+        """Raise InputError at the first sample whose loop cannot close or breaks a limit."""
         ok = (low[:, 0] - 1e-12 <= reach[:, 0]) & (reach[:, 0] <= high[:, 0] + 1e-12)
         ok &= np.all(np.isfinite(Q), axis=1)
         if not np.all(ok):
@@ -395,7 +431,6 @@ class LoopSolver:
             )
         for q in self._limit_violations(Q):
             self._check_limits(q)
-        return Q
 
     def _limit_violations(self, Q: np.ndarray) -> list[np.ndarray]:
         """The first sample outside the joint limits, if any (as a one-item list)."""
@@ -442,7 +477,25 @@ class LoopSolver:
     def trajectory(
         self, Theta: Any, Theta_d: Any, Theta_dd: Any, guess: Any | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Full Q, QD, QDD (N, n) along a path of independent values and their derivatives."""
+        """Full Q, QD, QDD (N, n) along a path of independent values and their derivatives.
+
+        Args:
+            Theta, Theta_d, Theta_dd: (N, k) independent joints (rad or m) and their
+                first and second time derivatives (per s, per s²).
+            guess: (n,) Newton start selecting the branch (ignored by the closed form).
+
+        With a closed form, all N samples are one vectorised evaluation of the closed
+        form and its exact derivatives (see :meth:`_build_closed_form`); otherwise
+        positions by continuation, then the closure-Jacobian rates mapped over N.
+        """
+        if self.uses_closed_form:
+            Theta = np.asarray(Theta, dtype=float).reshape(len(Theta), -1)
+            N = Theta.shape[0]
+            Theta_d = np.asarray(Theta_d, dtype=float).reshape(N, -1)
+            Theta_dd = np.asarray(Theta_dd, dtype=float).reshape(N, -1)
+            Q, QD, QDD, reach, low, high = self._form_rates(Theta, Theta_d, Theta_dd)
+            self._check_closed_form(Theta, Q, reach, low, high)
+            return Q, QD, QDD
         Q = self.solve_path(Theta, guess)
         Theta_d = np.asarray(Theta_d, dtype=float).reshape(Q.shape[0], -1)
         Theta_dd = np.asarray(Theta_dd, dtype=float).reshape(Q.shape[0], -1)
@@ -453,6 +506,7 @@ class LoopSolver:
 def _map_eval(f: ca.Function, shared: Sequence[int], *inputs: Any) -> list[np.ndarray]:
     """Evaluate ``f`` over N samples: per-sample inputs (N, k), outputs (N, k).
 
+    Used for the Newton path's rates (the closed form has its own NumPy evaluator).
     (``sitstand.dynamics.compiled.Vectorised`` is the fast path for large N; the
     mechanism layer must not import the dynamics layer, and here N is moderate.)
     """
