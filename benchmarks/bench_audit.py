@@ -5,7 +5,8 @@ Target: the audit (the dense-grid evaluation of the solution plus every check,
 unaided and the aided-spring presets at their default starts. Both are measured in the
 same run; the audit is timed as the best of 20 calls, ``predict`` as the best of 2.
 For context, also against a one-start ``predict`` (not the target's measure). Most of
-the aided audit is the loop's closure (a mapped CasADi function, mapped anew per call).
+the aided audit was the loop's closure under ``Function.map`` (~20 ms); it is now one
+NumPy pass (``sitstand.mechanism.numpy_function``), ~2 ms for the whole aided audit.
 """
 
 from __future__ import annotations

@@ -32,3 +32,11 @@ def test_operation_without_numpy_counterpart_is_refused() -> None:
     x = ca.SX.sym("x")
     with pytest.raises(NotImplementedError, match="no NumPy counterpart"):
         NumpyFunction(ca.Function("f", [x], [ca.erf(x)]))
+
+
+def test_shared_input_given_once_is_broadcast() -> None:
+    q, p = ca.SX.sym("q", 2), ca.SX.sym("p", 3)
+    f = ca.Function("f", [q, p], [ca.vertcat(p[0] * ca.sin(q[0]) + p[1], q[1] * p[2])])
+    Q, P = np.random.default_rng(1).normal(size=(50, 2)), np.array([0.5, -1.0, 2.0])
+    want = np.asarray(f.map(50)(Q.T, P)).T
+    np.testing.assert_allclose(NumpyFunction(f)(Q, P)[0], want, rtol=1e-14, atol=1e-15)

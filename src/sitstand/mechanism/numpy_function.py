@@ -140,17 +140,24 @@ class NumpyFunction:
 
         Args:
             inputs: one array per input of ``f``, shape (N, k) (or (N,) when k = 1),
-                in the input's own units.
+                in the input's own units; an input the same for every sample (parameters)
+                may be given once, shape (k,) or (1, k), and is broadcast.
 
         Returns:
             one array per output, shape (N, m).
         """
         if len(inputs) != len(self.sizes_in):
             raise ValueError(f"{self.function.name()}: {len(self.sizes_in)} inputs expected")
-        N = np.asarray(inputs[0]).shape[0] if inputs else 1
-        # (k, N) contiguous rows: each input nonzero is then one contiguous length-N array.
-        xs = [np.ascontiguousarray(np.asarray(x, dtype=float).reshape(N, k).T)
-              for x, k in zip(inputs, self.sizes_in)]
+        arrays = [np.asarray(x, dtype=float) for x in inputs]
+        # Per-sample inputs have N rows; shared ones have k entries in all (one row).
+        rows = [a.size // k if k else 1 for a, k in zip(arrays, self.sizes_in)]
+        N = max(rows, default=1)
+        if any(r not in (1, N) for r in rows):
+            raise ValueError(f"{self.function.name()}: inputs of {rows} samples (1 or N each)")
+        # (k, N) contiguous rows: each input nonzero is then one contiguous length-N array
+        # (length 1 for a shared input, which NumPy broadcasts).
+        xs = [np.ascontiguousarray(a.reshape(r, k).T)
+              for a, r, k in zip(arrays, rows, self.sizes_in)]
         ys = [np.empty((m, N)) for m in self.sizes_out]
         with np.errstate(all="ignore"):  # NaN/inf pass through as in CasADi
             self._evaluate(*xs, *ys)
