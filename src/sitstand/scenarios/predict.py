@@ -113,12 +113,7 @@ class Predictor:
                 start that the random ones can miss).
         """
         sc = scenario or self.scenario
-        if sc is not self.scenario and structure_key(sc) != structure_key(self.scenario):
-            # A limit the build does not have would silently not be imposed.
-            raise InputError(
-                f"{sc.name}: its problem's structure differs from the built one "
-                f"({self.scenario.name}): rebuild it with prepare()"
-            )
+        self._check_structure(sc)
         numbers = _numbers(sc)
         n_starts = sc.starts if starts is None else starts
         if start_from is None:
@@ -155,11 +150,66 @@ class Predictor:
         else:
             results = self._solve_all(sc, numbers, n_starts, processes, others)
             best = _best(results)
+        if rows != "relaxed":
+            checks, cop = self.audit(sc, best, self.compiled.arguments(**numbers)["p"])
+        return self._finish(sc, numbers, rows, best, results, checks, cop, start)
+
+    def resolve(self, scenario: Scenario, previous: Prediction) -> Prediction:
+        """The prediction for ``scenario`` from one warm solve started at ``previous``.
+
+        Meant for small changes (a slider of the live designer: mass, stature, stiffness,
+        ground point, a joint's strength): IPOPT starts at ``previous``'s primal *and* dual
+        solution with its warm-start options (``warm_start_init_point``, ``mu_init``
+        1e-5), on the problem that solved ``previous`` (the relaxed one when its rows were
+        verified inactive there). The answer is audited and reported exactly as by
+        :meth:`predict` (trajectory, summary, validity); if the relaxed problem's answer
+        fails the audit, the full problem is solved once, from it. No multistart: a
+        re-solve follows ``previous``'s local optimum (the co-design has several);
+        :meth:`predict` explores, ``resolve`` tracks.
+
+        Args:
+            scenario: of this build's structure (else InputError, as :meth:`predict`).
+            previous: a prediction of this predictor (any scenario of its structure).
+        """
+        self._check_structure(scenario)
+        numbers = _numbers(scenario)
+        start = time.perf_counter()
+        info = previous.summary["solver"]
+        relaxed = "relaxed" in (info.get("feet_contact_rows"), info.get("strength_rows"))
+        checks: list[Check] = []
+        cop = None
+        if relaxed and self.relaxed is not None:
+            best = self.relaxed.compiled.solve(initial=previous.best, warm_start=True, **numbers)
+            checks, cop = self.relaxed.audit(scenario, best)
+            rows = "relaxed"
+            if not (best.success and checks and verdict(checks) is None):
+                rows = "imposed"  # the rows bind now: the full problem, from the new motion
+                best = self.compiled.solve(initial=_motion(best), **numbers)
+        else:
+            best = self.compiled.solve(initial=previous.best, warm_start=True, **numbers)
+            rows = "imposed" if self.relaxed is not None else "none"
+        best.extra["start"] = "warm: the previous prediction"
+        if rows != "relaxed":
+            checks, cop = self.audit(scenario, best, self.compiled.arguments(**numbers)["p"])
+        return self._finish(scenario, numbers, rows, best, [best], checks, cop, start)
+
+    def _check_structure(self, sc: Scenario) -> None:
+        if sc is not self.scenario and structure_key(sc) != structure_key(self.scenario):
+            # A limit the build does not have would silently not be imposed.
+            raise InputError(
+                f"{sc.name}: its problem's structure differs from the built one "
+                f"({self.scenario.name}): rebuild it with prepare()"
+            )
+
+    def _finish(
+        self, sc: Scenario, numbers: dict[str, Any], rows: str, best: SolveResult,
+        results: list[SolveResult], checks: list[Check], cop: dict[str, float] | None,
+        start: float,
+    ) -> Prediction:
+        """The prediction of a solved motion: its trajectory, summary and validity."""
         solver = self if rows != "relaxed" else self.relaxed
         assert solver is not None
         P = solver.compiled.arguments(**numbers)["p"]
-        if rows != "relaxed":
-            checks, cop = solver.audit(sc, best, P)
         wall = time.perf_counter() - start
         x = np.asarray(best.x, dtype=float)
         dense = solver.compiled.evaluate(x, P, np.linspace(0.0, 1.0, DENSE_SAMPLES))

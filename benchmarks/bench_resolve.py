@@ -1,0 +1,73 @@
+"""Warm re-solves (issue 14): ``Predictor.resolve(scenario, previous)`` after a small change.
+
+Targets (issue 14): ≤ 10 ms median for aided-spring, ≤ 1.5 ms for unaided, the whole call
+(the warm solve, the audit, the trajectory and the summary). Measured: the median over
+the changes mass ±5 %, stature ±3 %, a joint's strength ±10 %, and for the device
+stiffness ±10 % and ground point ±2 cm, each a re-solve from the nominal prediction;
+beside it, in the same run, a cold one-start ``predict`` of the same changed scenarios
+(the baseline) and the re-solves' IPOPT iterations.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import replace
+
+from sitstand.scenarios.predict import prepare
+from sitstand.scenarios.scenario import load_scenario
+
+
+def _changes(sc):
+    s = sc.subject
+    out = []
+    for f in (0.95, 1.05):
+        out.append(sc.with_subject(replace(s, mass_kg=s.mass_kg * f)))
+    for f in (0.97, 1.03):
+        out.append(sc.with_subject(replace(s, height_m=s.height_m * f)))
+    for f in (0.9, 1.1):
+        out.append(sc.with_subject(replace(s, strength={"knee": f})))
+    if sc.device is not None:
+        d = sc.device
+        for f in (0.9, 1.1):
+            out.append(replace(sc, device=replace(d, stiffness_N_m=d.stiffness_N_m * f)))
+        for dx in (-0.02, 0.02):
+            out.append(replace(sc, device=replace(d, ground_x_m=d.ground_x_m + dx)))
+    return out
+
+
+def _measure(sc):
+    predictor = prepare(sc)
+    nominal = predictor.predict(starts=1, processes=1)
+    predictor.resolve(sc, nominal)  # the warm solver's first build is not a re-solve
+    warm, cold, iterations, same = [], [], [], 0
+    for changed in _changes(sc):
+        start = time.perf_counter()
+        p = predictor.resolve(changed, nominal)
+        warm.append(time.perf_counter() - start)
+        iterations.append(p.best.iterations)
+        start = time.perf_counter()
+        c = predictor.predict(changed, starts=1, processes=1)
+        cold.append(time.perf_counter() - start)
+        same += int(abs(p.best.objective - c.best.objective) <= 1e-6 * abs(c.best.objective))
+    return (statistics.median(warm), statistics.median(cold),
+            statistics.median(iterations), same, len(warm))
+
+
+def run() -> list[tuple[str, float, str]]:
+    rows = []
+    spring = load_scenario("aided-spring")
+    spring = replace(spring, device=replace(spring.device, ground_x_range_m=None,
+                                            stiffness_N_m=800.0))
+    for name, sc, target in (("unaided", load_scenario("unaided"), 1.5),
+                             ("aided-spring (k, ground fixed)", spring, 10.0)):
+        warm, cold, its, same, n = _measure(sc)
+        rows += [
+            (f"{name}: resolve, median of {n} changes (whole call)", warm * 1e3, "ms"),
+            (f"{name}: (baseline) predict starts=1, same changes", cold * 1e3, "ms"),
+            (f"{name}: resolve / predict", warm / cold, "×"),
+            (f"{name}: resolve IPOPT iterations, median", its, ""),
+            (f"{name}: resolves at the cold one-start optimum (1e-6)", same, f"of {n}"),
+            (f"{name}: target", target, "ms"),
+        ]
+    return rows
