@@ -85,6 +85,7 @@ class Predictor:
     jit: bool = True
     _compiled: CompiledProblem | None = None
     ipopt_options: dict[str, Any] | None = None
+    _key: str | None = None
 
     @property
     def compiled(self) -> CompiledProblem:
@@ -194,7 +195,9 @@ class Predictor:
         return self._finish(scenario, numbers, rows, best, [best], checks, cop, start)
 
     def _check_structure(self, sc: Scenario) -> None:
-        if sc is not self.scenario and structure_key(sc) != structure_key(self.scenario):
+        if self._key is None:  # the built scenario's key, once (repr of its arrays: ~0.3 ms)
+            self._key = structure_key(self.scenario)
+        if sc is not self.scenario and structure_key(sc) != self._key:
             # A limit the build does not have would silently not be imposed.
             raise InputError(
                 f"{sc.name}: its problem's structure differs from the built one "
