@@ -4,12 +4,15 @@ Each figure comes from a real ``run_sweep`` into a fresh folder: expansion and c
 starting a LocalCluster (one process per core, one thread each), building each worker's
 problem, solving, journaling, compacting to Parquet. "compute" rates count from the
 first submission to the last result (no cluster start). The per-case cost on the
-cluster (core-seconds per case: workers × compute time / cases) is set against a single
-solve of the same kind of case in this process, measured in the same run, so the cost
-of distribution shows as a ratio.
+cluster (core-seconds per case: workers × compute time / cases) is set against the mean
+in-process time of the *same* cases (every k-th case of the sweep, with the sweep's
+representative, solved one by one in this process after the sweep), so the cost of
+distribution shows as a ratio; "same case, inside a worker / in-process" is the median
+over those cases of the journal's solve time against this process's.
 
 Targets (issue 8): unaided ≥ 20 cases/s on 2 cores (aim 40), aided ≥ 4 cases/s,
-1,000 unaided cases in under a minute.
+1,000 unaided cases in under a minute. Issue 14: unaided 8 starts ≥ 40 cases/s,
+aided-spring 1 start ≥ 25 cases/s, per-case cost ≤ 1.2× in-process.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import tomllib
 from pathlib import Path
 
 from sitstand.batch.cases import expand
-from sitstand.batch.run import default_workers, run_sweep, solve_case
+from sitstand.batch.run import default_workers, representatives, run_sweep, solve_case
 from sitstand.batch.spec import parse_spec
 from sitstand.batch.store import read_journal
 
@@ -37,7 +40,7 @@ key = "subject.mass_kg"
 range = [50.0, 110.0]
 [[vary]]
 key = "subject.height_m"
-range = [1.5, 1.95]
+range = [1.5, {height_max}]
 [[vary]]
 key = "subject.sex"
 values = ["male", "female"]
@@ -45,32 +48,36 @@ values = ["male", "female"]
 
 
 def _spec(scenario: str, cases: int, starts: int):
-    text = SPEC.format(scenario=scenario, cases=cases, starts=starts)
+    # the spring device cannot reach its ground point from the tallest standing poses
+    height_max = 1.85 if scenario.startswith("aided") else 1.95
+    text = SPEC.format(scenario=scenario, cases=cases, starts=starts, height_max=height_max)
     return parse_spec(tomllib.loads(text), source=f"bench-{scenario}.toml", text=text)
 
 
-def _single(scenario: str, starts: int, repeats: int) -> float:
-    """Median wall time of one warm in-process solve of a case (its cache built first)."""
-    cases = expand(_spec(scenario, repeats + 1, starts)).cases
+def _single(spec, rows: dict, count: int) -> tuple[float, float]:
+    """(mean in-process seconds, median of in-worker / in-process) over ``count`` cases
+    of the sweep, evenly spaced, each solved with the sweep's representative."""
+    expansion = expand(spec)
+    cases, reps = expansion.cases, representatives(expansion.cases)
     cache: dict = {}
-    solve_case(cases[0].scenario, cache=cache)  # build
-    times = []
-    for c in cases[1:]:
+    solve_case(reps[0], cache=cache)  # build
+    step = max(1, len(cases) // count)
+    times, ratios = [], []
+    for c, rep in list(zip(cases, reps))[::step][:count]:
         t = time.perf_counter()
-        solve_case(c.scenario, representative=cases[0].scenario, cache=cache)
+        solve_case(c.scenario, representative=rep, cache=cache)
         times.append(time.perf_counter() - t)
-    return statistics.median(times)
+        ratios.append(rows[c.case_id]["seconds"] / times[-1])
+    return statistics.mean(times), statistics.median(ratios)
 
 
-def _sweep(scenario: str, cases: int, starts: int, workers: int):
-    """(report, median seconds of a case inside a worker, as the journal recorded it)."""
+def _sweep(spec, cases: int, workers: int):
+    """(report, journal rows, median seconds of a case inside a worker)."""
     with tempfile.TemporaryDirectory() as tmp:
-        report = run_sweep(
-            _spec(scenario, cases, starts), Path(tmp) / "out", workers=workers, progress=False
-        )
+        report = run_sweep(spec, Path(tmp) / "out", workers=workers, progress=False)
         rows, _, _ = read_journal(Path(tmp) / "out" / "journal.jsonl")
     assert report.ran == cases, report
-    return report, statistics.median(r["seconds"] for r in rows.values())
+    return report, rows, statistics.median(r["seconds"] for r in rows.values())
 
 
 def run() -> list[tuple[str, float, str]]:
@@ -79,20 +86,22 @@ def run() -> list[tuple[str, float, str]]:
     for scenario, starts, cases in (
         ("unaided", 1, 1000),
         ("unaided", 8, 200),
-        ("aided", 1, 40),
+        ("aided-spring", 1, 30),
     ):
-        single = _single(scenario, starts, repeats=5 if scenario == "aided" else 20)
-        r, in_worker = _sweep(scenario, cases, starts, workers)
+        spec = _spec(scenario, cases, starts)
+        r, journal, in_worker = _sweep(spec, cases, workers)
+        single, same = _single(spec, journal, count=5 if scenario != "unaided" else 20)
         per_case = workers * r.compute_s / cases
         tag = f"{scenario}, {starts} start{'s' if starts > 1 else ''}"
         rows += [
             (f"{tag}: {cases} cases, total wall (incl. cluster start)", r.elapsed_s, "s"),
             (f"{tag}: cases/s, all overhead included", cases / r.elapsed_s, "1/s"),
             (f"{tag}: cases/s, compute (first submit to last row)", cases / r.compute_s, "1/s"),
-            (f"{tag}: single in-process solve of a case", single * 1e3, "ms"),
+            (f"{tag}: in-process solve of the sweep's cases (mean)", single * 1e3, "ms"),
             (f"{tag}: per-case core time on the cluster", per_case * 1e3, "ms"),
             (f"{tag}: median case inside a worker (solve only)", in_worker * 1e3, "ms"),
-            (f"{tag}: per-case cost / single solve", per_case / single, "x"),
+            (f"{tag}: per-case cost / in-process (target <= 1.2)", per_case / single, "x"),
+            (f"{tag}: same case, inside a worker / in-process (median)", same, "x"),
         ]
         if scenario == "unaided" and starts == 1:
             rows.append(

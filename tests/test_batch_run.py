@@ -274,3 +274,12 @@ def test_bad_spec_is_refused_before_anything_is_scheduled(tmp_path):
     assert done.returncode == 2
     assert "subject.mass_kg" in done.stderr and done.stderr.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_worker_environ_drops_trimming_keeps_one_thread():
+    from sitstand.batch.run import TRIM_VARIABLE, worker_environ
+
+    env = worker_environ()
+    assert TRIM_VARIABLE not in env
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        assert str(env[name]) == "1"

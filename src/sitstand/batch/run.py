@@ -422,6 +422,29 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+TRIM_VARIABLE = "MALLOC_TRIM_THRESHOLD_"
+
+
+def worker_environ() -> dict[str, Any]:
+    """The environment a LocalCluster's nanny gives each worker before it starts.
+
+    Dask's default (``distributed.nanny.pre-spawn-environ``) minus glibc's trim threshold:
+    Dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` so that freed memory goes back to the OS at
+    once, and IPOPT allocates and frees its work space on every solve, so each case then
+    faulted its pages in again (measured: 4,400 minor page faults per unaided 8-start
+    case against 55 in-process, 20-30 % of the solve). The one-thread settings of the
+    numerical libraries (``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``,
+    ``MKL_NUM_THREADS`` = 1) are kept: one worker per core, one thread each.
+    """
+    import dask
+
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+    environ.pop(TRIM_VARIABLE, None)
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        environ.setdefault(name, 1)
+    return environ
+
+
 @contextmanager
 def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     from distributed import Client, LocalCluster
@@ -432,7 +455,12 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         n = workers or default_workers()
         # The workers' statistical profiler samples every thread's stack every 10 ms:
         # nobody reads it here, and it competes with the solves for the GIL.
-        with dask.config.set({"distributed.worker.profile.enabled": False}):
+        with dask.config.set(
+            {
+                "distributed.worker.profile.enabled": False,
+                "distributed.nanny.pre-spawn-environ": worker_environ(),
+            }
+        ):
             cluster = LocalCluster(
                 n_workers=n,
                 threads_per_worker=1,
