@@ -126,7 +126,8 @@ def design_for_goal(
     Args:
         aided: a spring scenario (the design variables are its co-design's).
         unaided: the same subject's unaided rise of the same task (the ``no-joint-higher``
-            reference, and a start of every solve).
+            reference, and a start of the ``min-effort`` and ``no-joint-higher`` solves;
+            ``within-capacity`` starts from the seeded starts, see below).
         starts: seeded starts of each solve (default: the scenario's).
         also_from: further starts (predictions of the same task).
     """
