@@ -16,6 +16,7 @@ from sitstand.cli.predict import (
     finish,
     print_verdict,
     solver_log,
+    spring_scenario_option,
     subject_options,
 )
 from sitstand.errors import InputError
@@ -23,12 +24,7 @@ from sitstand.scenarios.scenario import load_scenario
 
 
 @cli.command()
-@click.option(
-    "--scenario",
-    "scenario_file",
-    default=None,
-    help="A spring scenario file (default: the aided-spring preset).",
-)
+@spring_scenario_option
 @click.option(
     "--lock-length",
     type=float,

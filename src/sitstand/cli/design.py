@@ -18,6 +18,7 @@ from sitstand.cli.predict import (
     finish,
     print_verdict,
     solver_log,
+    spring_scenario_option,
     subject_options,
 )
 from sitstand.errors import InputError
@@ -70,12 +71,7 @@ def parse_strength_sweep(text: str, where: str = "--strength-sweep") -> tuple[st
 
 
 @cli.command()
-@click.option(
-    "--scenario",
-    "scenario_file",
-    default=None,
-    help="A spring scenario file (default: the aided-spring preset).",
-)
+@spring_scenario_option
 @click.option(
     "--ground-points",
     default=None,

@@ -93,6 +93,15 @@ def subject_options(function: Callable[..., Any]) -> Callable[..., Any]:
     return function
 
 
+spring_scenario_option = click.option(
+    "--scenario",
+    "scenario_file",
+    default=None,
+    help="A spring scenario file (default: the aided-spring preset).",
+)
+"""``--scenario`` of the commands that need the spring device (design, cycle)."""
+
+
 @dataclass(frozen=True)
 class Common:
     """The shared options of predict, compare and design (see :func:`subject_options`)."""

@@ -270,24 +270,25 @@ def sit_down_scenario(rise: Scenario, spring: Spring, duration_s: float) -> Scen
             as a parameter, the free length as a design variable with equal bounds).
         duration_s: the rise's (solved) duration, s; the sit-down takes as long.
     """
-    device = rise.device
-    assert device is not None and device.force == "spring"
-    fixed = replace(
-        device,
-        stiffness_N_m=spring.stiffness_N_m,
-        free_length_range_m=(spring.free_length_m, spring.free_length_m),
-        ground_x_m=spring.ground_x_m,
-        ground_x_range_m=None,
-    )
     return replace(
-        rise,
+        fixed_spring(rise, spring),
         name=f"{rise.name}-sit-down",
         boundary=reversed_boundary(rise.boundary),
         duration_s=float(duration_s),
         duration_range_s=None,
-        device=fixed,
         source_text=_sit_down_text(rise, spring, duration_s),
     )
+
+
+def fixed_spring(scenario: Scenario, spring: Spring) -> Scenario:
+    """A spring scenario on a given spring, nothing co-designed: stiffness and ground point
+    as NLP parameters, the free length a design variable with equal bounds."""
+    device = scenario.device
+    assert device is not None and device.force == "spring"
+    return replace(scenario, device=replace(
+        device, stiffness_N_m=spring.stiffness_N_m, ground_x_m=spring.ground_x_m,
+        ground_x_range_m=None,
+        free_length_range_m=(spring.free_length_m, spring.free_length_m)))
 
 
 def _sit_down_text(rise: Scenario, spring: Spring, duration_s: float) -> str:

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from sitstand.device.design import SpringDesign, TipCheck, check_tip, size_spring
-from sitstand.scenarios.predict import PEAK_TOLERANCE, Prediction, comparison, prepare
+from sitstand.scenarios.predict import Prediction, comparison, prepare
 
 GRAVITY = 9.81
 
@@ -198,9 +198,7 @@ class DesignStudy:
         use = p.summary["capacity_use_pct"]
         top = max(use, key=lambda j: use[j])
         within = all(v <= 100.0 + 1e-3 for v in use.values())
-        higher = [j for j in ("ankle", "knee", "hip")
-                  if p.summary["peak_abs_torque_Nm"][j]
-                  > self.unaided.summary["peak_abs_torque_Nm"][j] * (1 + PEAK_TOLERANCE)]
+        higher = comparison(self.unaided, p)["joints_peak_higher_with_device"]
         strength = (f"every joint within their strength (peak {top} use {use[top]:.0f} %)"
                     if within else
                     f"the rise needs more than their modelled strength ({top} "

@@ -34,13 +34,17 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-import numpy as np
-
 from sitstand.body.human import Subject
 from sitstand.errors import InputError
-from sitstand.scenarios.cycle import Spring
+from sitstand.scenarios.cycle import Spring, fixed_spring
 from sitstand.scenarios.goals import least_push, with_capacity
-from sitstand.scenarios.predict import Prediction, Predictor, prepare, unaided_twin
+from sitstand.scenarios.predict import (
+    Prediction,
+    Predictor,
+    capacity_use,
+    prepare,
+    unaided_twin,
+)
 from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario
 
 
@@ -106,17 +110,6 @@ class Feasibility:
             "possible_means": "a solved, physically valid rise with every joint's torque "
                               "within the subject's strength (capacity imposed and audited)",
         }
-
-
-def fixed_spring(scenario: Scenario, spring: Spring) -> Scenario:
-    """A spring scenario on a given spring: stiffness and ground point as parameters, the
-    free length a design variable with equal bounds (nothing co-designed)."""
-    device = scenario.device
-    assert device is not None and device.force == "spring"
-    return replace(scenario, device=replace(
-        device, stiffness_N_m=spring.stiffness_N_m, ground_x_m=spring.ground_x_m,
-        ground_x_range_m=None,
-        free_length_range_m=(spring.free_length_m, spring.free_length_m)))
 
 
 QUICK_INFEASIBILITY = {"expect_infeasible_problem": "yes"}
@@ -200,8 +193,11 @@ def _sweep_setting(
         person = _person(sc, joint, factor)
         t0 = time.perf_counter()
         if witness is not None and witness_holds(quick, person, witness):
-            cells.append(Cell(factor, True, "witness", "solved",
-                              _use(person, witness), witness.summary["peak_device_force_N"],
+            # the witness's capacity use for this person (a copy: the report's columns
+            # of the witness stay its own)
+            use = capacity_use(person, dict(witness.trajectory))["capacity_use_pct"]
+            cells.append(Cell(factor, True, "witness", "solved", use,
+                              witness.summary["peak_device_force_N"],
                               time.perf_counter() - t0))
             motions[i] = witness
             say(f"{joint} {factor:.2f}: possible (the weaker person's motion)")
@@ -243,17 +239,3 @@ def _cell(factor: float, p: Prediction, how: str, t0: float) -> Cell:
     return Cell(factor, p.success, how, p.status, p.summary["capacity_use_pct"],
                 p.summary["peak_device_force_N"], time.perf_counter() - t0)
 
-
-def _use(person: Scenario, motion: Prediction) -> dict[str, float]:
-    """The capacity use of a motion for another person (the witness's, for the stronger)."""
-    from sitstand.body.strength import torque_bounds
-
-    traj = motion.trajectory
-    out = {}
-    for j in HUMAN_JOINTS:
-        tau = traj.get(f"{j}_tau_Nm", np.zeros_like(traj["time_s"]))
-        lower, upper = torque_bounds(j, traj[f"{j}_q_rad"], traj[f"{j}_qd_rad_s"],
-                                     person.subject)
-        use = np.where(tau >= 0, tau / upper, tau / lower)
-        out[j] = float(100.0 * np.max(use))
-    return out

@@ -225,7 +225,7 @@ class Predictor:
         summary = _summary(sc, self.model, best, results, trajectory, build_time, wall)
         summary["solver"]["feet_contact_rows"] = rows if sc.feet == "contact" else "none"
         summary["solver"]["strength_rows"] = rows if sc.limits.capacity else "none"
-        summary.update(_capacity_use(sc, trajectory))
+        summary.update(capacity_use(sc, trajectory))
         summary.update(_validity_summary(sc, best, checks, cop))
         return Prediction(sc, best, results, trajectory, summary, checks)
 
@@ -569,7 +569,7 @@ def _summary(
     return summary
 
 
-def _capacity_use(sc: Scenario, traj: dict[str, np.ndarray]) -> dict[str, Any]:
+def capacity_use(sc: Scenario, traj: dict[str, np.ndarray]) -> dict[str, Any]:
     """How much of the person's strength the rise uses, per joint, on the reported samples.
 
     The capacity is :mod:`sitstand.body.strength` (Anderson et al. 2007, both legs
@@ -577,7 +577,7 @@ def _capacity_use(sc: Scenario, traj: dict[str, np.ndarray]) -> dict[str, Any]:
     sample's angle and rate, in the direction of that sample's torque; the use is
     ``|τ| / capacity``. Adds ``{joint}_capacity_use`` (fraction, (N,)) to ``traj`` and
     returns ``capacity_use_pct`` (peak, %) and ``capacity_use_peak_at_s`` by joint.
-    A report, not a constraint: the prediction does not yet hold τ within capacity.
+    Reported whether or not ``[limits] capacity`` imposes it.
     """
     from sitstand.body.strength import torque_bounds
 
@@ -650,9 +650,9 @@ def comparison(unaided: Prediction, aided: Prediction) -> dict[str, Any]:
     )
     # Higher by more than the solver's tolerance on a torque cap (1e-6 relative): a design
     # with the unaided peaks imposed as caps (goal no-joint-higher) meets them to that.
-    out["any_joint_peak_higher_with_device"] = bool(
-        any(pa[j] > pu[j] * (1 + PEAK_TOLERANCE) for j in HUMAN_JOINTS)
-    )
+    higher = [j for j in HUMAN_JOINTS if pa[j] > pu[j] * (1 + PEAK_TOLERANCE)]
+    out["joints_peak_higher_with_device"] = higher
+    out["any_joint_peak_higher_with_device"] = bool(higher)
     out["unaided"] = unaided.summary
     out["aided"] = aided.summary
     return out
