@@ -40,18 +40,19 @@ def _measure(sc):
     predictor = prepare(sc)
     nominal = predictor.predict(starts=1, processes=1)
     predictor.resolve(sc, nominal)  # the warm solver's first build is not a re-solve
-    warm, cold, iterations, same = [], [], [], 0
+    warm, cold, iterations, same, by_sqp = [], [], [], 0, 0
     for changed in _changes(sc):
         start = time.perf_counter()
         p = predictor.resolve(changed, nominal)
         warm.append(time.perf_counter() - start)
         iterations.append(p.best.iterations)
+        by_sqp += int(p.best.extra.get("method") == "sqp")
         start = time.perf_counter()
         c = predictor.predict(changed, starts=1, processes=1)
         cold.append(time.perf_counter() - start)
         same += int(abs(p.best.objective - c.best.objective) <= 1e-6 * abs(c.best.objective))
     return (statistics.median(warm), statistics.median(cold),
-            statistics.median(iterations), same, len(warm))
+            statistics.median(iterations), same, len(warm), by_sqp)
 
 
 def run() -> list[tuple[str, float, str]]:
@@ -61,12 +62,13 @@ def run() -> list[tuple[str, float, str]]:
                                             stiffness_N_m=800.0))
     for name, sc, target in (("unaided", load_scenario("unaided"), 1.5),
                              ("aided-spring (k, ground fixed)", spring, 10.0)):
-        warm, cold, its, same, n = _measure(sc)
+        warm, cold, its, same, n, by_sqp = _measure(sc)
         rows += [
             (f"{name}: resolve, median of {n} changes (whole call)", warm * 1e3, "ms"),
             (f"{name}: (baseline) predict starts=1, same changes", cold * 1e3, "ms"),
             (f"{name}: resolve / predict", warm / cold, "×"),
-            (f"{name}: resolve IPOPT iterations, median", its, ""),
+            (f"{name}: resolve iterations (SQP or IPOPT), median", its, ""),
+            (f"{name}: resolves answered by the SQP", by_sqp, f"of {n}"),
             (f"{name}: resolves at the cold one-start optimum (1e-6)", same, f"of {n}"),
             (f"{name}: target", target, "ms"),
         ]

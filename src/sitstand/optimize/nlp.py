@@ -121,6 +121,7 @@ class CompiledProblem:
     _probes: dict[int, ca.Function] = field(default_factory=dict, repr=False)
     _bases: dict[Any, np.ndarray] = field(default_factory=dict, repr=False)
     _warm_solver: Any = field(default=None, repr=False)
+    _evaluators: Any = field(default=None, repr=False)
     _default_arguments: dict[str, Any] | None = field(default=None, repr=False)
 
     # --- sizes ---------------------------------------------------------------------------
@@ -376,6 +377,19 @@ class CompiledProblem:
             options.update(self.derivative_options)
             self._warm_solver = ca.nlpsol("nlp_warm", "ipopt", self.nlp_function, options)
         return self._warm_solver
+
+    def evaluators(self, P: np.ndarray) -> Any:
+        """The NLP's value and exact derivatives as NumPy calls at parameters ``P``
+        (:class:`~sitstand.optimize.sqp.NlpEvaluators`, built on first use), or None when
+        the problem has no structured derivatives (``mode`` other than structured)."""
+        if not self.derivative_options:
+            return None
+        from sitstand.optimize.sqp import NlpEvaluators
+
+        if self._evaluators is None:
+            self._evaluators = NlpEvaluators.of(self, P)
+        self._evaluators.set_parameters(P)
+        return self._evaluators
 
     def solve(self, **kwargs: Any) -> Any:
         """Solve once; see :func:`sitstand.optimize.solve.solve` for the arguments."""

@@ -33,6 +33,7 @@ SUCCESS = ("solved", "acceptable")
 
 _IPOPT_STATUS = {
     "Solve_Succeeded": "solved",
+    "SQP_Converged": "solved",  # not IPOPT's: the fast path of method="sqp"
     "Solved_To_Acceptable_Level": "acceptable",
     "Infeasible_Problem_Detected": "infeasible",
     "Restoration_Failed": "infeasible",
@@ -182,6 +183,7 @@ def solve(
     refine: bool = True,
     max_refinements: int = 3,
     seed: int | None = None,
+    method: str = "ipopt",
 ) -> SolveResult:
     """Solve the built problem once.
 
@@ -192,16 +194,28 @@ def solve(
             an x vector, or a dict (see :func:`initial_x`).
         boundary: new boundary values of the same structure.
         duration: new fixed duration (s) or new bounds (a ``Duration``).
-        warm_start: start IPOPT's multipliers from ``initial`` (a ``SolveResult``).
+        warm_start: start the multipliers from ``initial`` (a ``SolveResult``). Its
+            back-off is not carried over: tried on the aided-spring re-solves, it made
+            them faster (median 1054 → 716 ms) but only 2 of 10 reached the cold solve's
+            optimum, against 8 of 10 without.
         refine: back off constraints that dip between samples and re-solve.
         max_refinements: at most this many re-solves.
         seed: recorded in the result (multistart).
+        method: ``"ipopt"``, or ``"sqp"``: the dense active-set SQP of
+            :mod:`sitstand.optimize.sqp` (from ``initial``'s multipliers when
+            ``warm_start``), and IPOPT from the same start if it does not converge; the
+            result's ``extra["method"]`` says which answered. For re-solves next to a
+            known optimum (:meth:`~sitstand.scenarios.predict.Predictor.resolve`).
 
     Raises:
         InputError only for input that is wrong before solving.
     """
+    if method not in ("ipopt", "sqp"):
+        raise InputError(f"method: expected 'ipopt' or 'sqp', got {method!r}")
     t_start = time.perf_counter()
     args = compiled.arguments(parameters, boundary, duration)
+    evaluators = compiled.evaluators(args["p"]) if method == "sqp" else None
+    answered_by = "ipopt"
     x0 = initial_x(compiled, initial, args)
     lbg, ubg = args["lbg"], args["ubg"]
     rows = compiled.rows
@@ -228,8 +242,14 @@ def solve(
             solver = compiled.warm_solver()
         t0 = time.perf_counter()
         try:
-            sol = solver(**call)
-            stats = solver.stats()
+            fast = _sqp_solution(evaluators, call, lam) if evaluators is not None else None
+            if fast is not None:
+                sol, stats = fast
+                answered_by = "sqp"
+            else:
+                sol = solver(**call)
+                stats = solver.stats()
+                answered_by = "ipopt"
         except Exception as error:  # an evaluation error, a solver crash: a failed result
             solve_time += time.perf_counter() - t0
             return _failed(compiled, x, args, f"failed: {error}".splitlines()[0], solve_time,
@@ -255,8 +275,33 @@ def solve(
             continue
         break
     objective = float(np.asarray(sol["f"]).reshape(-1)[0])
-    return _result(compiled, x, g, lam, args, stats, status, return_status, dense, solve_time,
-                   t_start, iterations, refinements, seed, objective)
+    result = _result(compiled, x, g, lam, args, stats, status, return_status, dense,
+                     solve_time, t_start, iterations, refinements, seed, objective)
+    result.extra["method"] = answered_by
+    return result
+
+
+def _sqp_solution(
+    evaluators: Any, call: dict[str, Any], lam: tuple[np.ndarray, np.ndarray] | None
+) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """The SQP's answer in IPOPT's shape (solution, stats), or None if it did not
+    converge (the caller then runs IPOPT from the same start)."""
+    from sitstand.optimize.sqp import sqp
+
+    x0 = np.asarray(call["x0"], dtype=float)
+    m = len(call["lbg"])
+    lam_x, lam_g = lam if lam is not None else (np.zeros(len(x0)), np.zeros(m))
+    bounds = {k: np.asarray(call[k], dtype=float) for k in ("lbx", "ubx", "lbg", "ubg")}
+    try:
+        out = sqp(evaluators, x0, lam_x, lam_g, bounds)
+    except Exception:  # noqa: BLE001 - the fast path never decides a failure: IPOPT does
+        return None
+    if not out.converged:
+        return None
+    sol = {"x": out.x, "f": out.f, "g": out.g, "lam_x": out.lam_x, "lam_g": out.lam_g}
+    stats = {"iter_count": out.iterations, "return_status": "SQP_Converged",
+             "iterations": {"inf_pr": [out.worst_violation], "inf_du": [out.stationarity]}}
+    return sol, stats
 
 
 def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str, Any]:
@@ -358,7 +403,8 @@ def _result(
     elif status == "violated_between_samples":
         message = f"{status}: {worst!r} violated by {v_dense:.3g} at t = {dense['time']:.3f} s"
     else:
-        message = f"{status}: IPOPT {return_status}"
+        solver_name = "" if return_status.startswith("SQP") else "IPOPT "
+        message = f"{status}: {solver_name}{return_status}"
     terms = {}
     if len(compiled.integrand_names):
         T = ev["T"]

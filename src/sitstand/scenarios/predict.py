@@ -159,10 +159,13 @@ class Predictor:
         """The prediction for ``scenario`` from one warm solve started at ``previous``.
 
         Meant for small changes (a slider of the live designer: mass, stature, stiffness,
-        ground point, a joint's strength): IPOPT starts at ``previous``'s primal *and* dual
-        solution with its warm-start options (``warm_start_init_point``, ``mu_init``
-        1e-5), on the problem that solved ``previous`` (the relaxed one when its rows were
-        verified inactive there). The answer is audited and reported exactly as by
+        ground point, a joint's strength): one solve from ``previous``'s primal *and* dual
+        solution on the problem that solved ``previous`` (the relaxed one when its rows
+        were verified inactive there), by the dense active-set SQP
+        (:mod:`sitstand.optimize.sqp`, which carries the active set over), or, if that
+        does not converge, by IPOPT with its warm-start options
+        (``warm_start_init_point``, ``mu_init`` 1e-5); ``best.extra["method"]`` says
+        which. The answer is audited and reported exactly as by
         :meth:`predict` (trajectory, summary, validity); if the relaxed problem's answer
         fails the audit, the full problem is solved once, from it. No multistart: a
         re-solve follows ``previous``'s local optimum (the co-design has several);
@@ -180,14 +183,16 @@ class Predictor:
         checks: list[Check] = []
         cop = None
         if relaxed and self.relaxed is not None:
-            best = self.relaxed.compiled.solve(initial=previous.best, warm_start=True, **numbers)
+            best = self.relaxed.compiled.solve(initial=previous.best, warm_start=True,
+                                               method="sqp", **numbers)
             checks, cop = self.relaxed.audit(scenario, best)
             rows = "relaxed"
             if not (best.success and checks and verdict(checks) is None):
                 rows = "imposed"  # the rows bind now: the full problem, from the new motion
                 best = self.compiled.solve(initial=_motion(best), **numbers)
         else:
-            best = self.compiled.solve(initial=previous.best, warm_start=True, **numbers)
+            best = self.compiled.solve(initial=previous.best, warm_start=True, method="sqp",
+                                       **numbers)
             rows = "imposed" if self.relaxed is not None else "none"
         best.extra["start"] = "warm: the previous prediction"
         if rows != "relaxed":

@@ -1,0 +1,343 @@
+"""A dense SQP for warm re-solves, on the problem's own exact derivatives.
+
+Why not IPOPT here: a re-solve after a small change (a slider of the live designer)
+starts next to the answer with the right active set. An interior-point method cannot use
+that: it must move the multipliers of the hundreds of inactive rows back from the
+barrier, and each of its iterations factorises a sparse KKT system with every row in it
+(aided-spring: 1 800 rows for 48 variables, ~12 ms an iteration of IPOPT's own work,
+6–44 iterations from a warm start). An active-set SQP carries the active set over: from
+a neighbouring optimum its QPs change a handful of constraints (DAQP, a dual active-set
+solver warm-started from the previous multipliers), and each iteration is one exact
+Hessian, one Jacobian and a dense 48-variable QP. CasADi's own ``sqpmethod`` was tried
+first on this problem: with ``convexify_strategy = "regularize"`` the Hessian's spread
+(eigenvalues −5e4 to 7e7) made it crawl (100 iterations, not converged); with
+``"eigen-clip"``/``"eigen-reflect"`` it stopped after iteration 0 without a message.
+
+The method (Nocedal & Wright, *Numerical Optimization*, 2nd ed., Algorithm 18.3):
+
+- QP at x: min ½ dᵀ H d + ∇fᵀ d  s.t.  lbx − x ≤ d ≤ ubx − x,  lbg − g ≤ J d ≤ ubg − g,
+  with H the exact Hessian of the Lagrangian plus a penalty on the active rows (which
+  leaves the QP's answer unchanged on the active face, see :func:`_on_active_face`),
+  then any negative eigenvalue left reflected (|λᵢ|, floored at 1e-8 of the largest)
+  so that the QP is strictly convex;
+- globalised by backtracking on the ℓ1 merit f + ν‖violation‖₁ (ν ≥ 1.1 max |λ|), where
+  a trial point that cannot be evaluated (NaN) is a rejected step;
+- a second-order correction when a full step is rejected (the constraints' curvature
+  would otherwise cut every step in half near the answer: the Maratos effect);
+- converged when the step is below ``step_tol`` and the constraints hold to
+  ``feasibility_tol``; then the QP's multipliers are the answer's.
+
+A run that does not converge says so (``converged = False``) and the caller falls back
+to IPOPT: the SQP is a fast path, never the only one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+_INFINITY = 1e30  # DAQP's infinity
+_EQUALITY = 5  # DAQP's sense flag of an equality row
+
+
+class _Buffered:
+    """A CasADi function called on preallocated NumPy arrays (no conversion per call).
+
+    ``Function.buffer()`` evaluates straight into the arrays' memory: converting a
+    1800 × 48 Jacobian from a DM costs 1–4 ms, more than evaluating it.
+    """
+
+    def __init__(self, f: ca.Function, *fixed: np.ndarray) -> None:
+        self.function = f
+        self._buffer, self._eval = f.buffer()
+        self.inputs = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        self.outputs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        for i, array in enumerate(self.inputs):
+            self._buffer.set_arg(i, memoryview(array))  # type: ignore[call-arg,arg-type]
+        for i, array in enumerate(self.outputs):
+            self._buffer.set_res(i, memoryview(array))  # type: ignore[call-arg,arg-type]
+        for i, value in enumerate(fixed):
+            self.inputs[i + 1][:] = value
+
+    def __call__(self, *args: Any) -> list[np.ndarray]:
+        for array, value in zip(self.inputs, args):
+            if value is not None:  # None: keep the fixed value (p, σ)
+                array[:] = value
+        self._eval()
+        return self.outputs
+
+
+@dataclass
+class NlpEvaluators:
+    """The NLP's value, derivatives and Lagrangian Hessian as NumPy calls, at fixed p.
+
+    Built from a structured :class:`~sitstand.optimize.nlp.CompiledProblem`
+    (``derivative_options``: ``grad_f``, ``jac_g``, ``hess_lag``).
+    """
+
+    value: _Buffered  # (x, p) -> (f, g)
+    gradient: _Buffered  # (x, p) -> (f, ∇f)
+    jacobian: _Buffered  # (x, p) -> (g, J nonzeros)
+    hessian: _Buffered  # (x, p, σ, λ_g) -> triu(H) nonzeros
+    jac_index: np.ndarray  # flat indices of J's nonzeros in a dense (m, n) array
+    hess_rows: np.ndarray
+    hess_cols: np.ndarray
+    m: int
+    n: int
+
+    @classmethod
+    def of(cls, compiled: Any, p: np.ndarray) -> NlpEvaluators:
+        """From a structured :class:`~sitstand.optimize.nlp.CompiledProblem`."""
+        d = compiled.derivative_options
+        return cls.of_functions(compiled.nlp_function, d["grad_f"], d["jac_g"], d["hess_lag"], p)
+
+    @classmethod
+    def of_functions(cls, value: ca.Function, gradient: ca.Function, jacobian: ca.Function,
+                     hessian: ca.Function, p: np.ndarray) -> NlpEvaluators:
+        """From CasADi functions shaped as IPOPT's: ``(x, p) -> (f, g)``,
+        ``(x, p) -> (f, ∇f)``, ``(x, p) -> (g, J)``, ``(x, p, σ, λ_g) -> triu(H)``."""
+        m, n = jacobian.sparsity_out(1).shape
+        rows, cols = (np.asarray(v, dtype=int) for v in jacobian.sparsity_out(1).get_triplet())
+        h_rows, h_cols = (np.asarray(v, dtype=int)
+                          for v in hessian.sparsity_out(0).get_triplet())
+        p = np.asarray(p, dtype=float)
+        return cls(
+            _Buffered(value, p), _Buffered(gradient, p), _Buffered(jacobian, p),
+            _Buffered(hessian, p, np.ones(1)), rows * n + cols, h_rows, h_cols, m, n,
+        )
+
+    def set_parameters(self, p: np.ndarray) -> None:
+        for f in (self.value, self.gradient, self.jacobian, self.hessian):
+            f.inputs[1][:] = p
+
+    def f_g(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        f, g = self.value(x)
+        return float(f[0]), g.copy()
+
+    def first_order(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """f, ∇f (n,), g (m,), J (m, n) dense."""
+        f, grad = self.gradient(x)
+        g, nz = self.jacobian(x)
+        J = np.zeros(self.m * self.n)
+        J[self.jac_index] = nz
+        return float(f[0]), grad.copy(), g.copy(), J.reshape(self.m, self.n)
+
+    def lagrangian_hessian(self, x: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
+        """∇²(f + λ_gᵀ g) (n, n), symmetric."""
+        (nz,) = self.hessian(x, None, None, lam_g)
+        H = np.zeros((self.n, self.n))
+        H[self.hess_rows, self.hess_cols] = nz
+        return H + np.triu(H, 1).T
+
+
+@dataclass(frozen=True)
+class SQPOptions:
+    """Stopping and globalisation settings (the defaults are what the tests use).
+
+    Attributes:
+        max_iter: SQP iterations before giving up (the caller falls back to IPOPT). A
+            re-solve next to an optimum takes 4–7; one that needs many more has left the
+            optimum's neighbourhood (on the aided-spring rise after a 3 % change of
+            stature, 21 iterations ended 0.6 % above the optimum IPOPT finds from the
+            same motion), and IPOPT is the better judge of where it goes.
+        step_tol: converged when ‖d‖∞ ≤ step_tol …
+        feasibility_tol: … and every bound and row holds to this (in their own units).
+        hessian_floor: reflected eigenvalues are at least this fraction of the largest.
+    """
+
+    max_iter: int = 10
+    step_tol: float = 1e-8
+    feasibility_tol: float = 1e-8
+    hessian_floor: float = 1e-8
+
+
+@dataclass
+class SQPOutcome:
+    """Where the SQP stopped. ``x``/``lam_x``/``lam_g`` are the last iterate's."""
+
+    converged: bool
+    message: str
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    f: float
+    g: np.ndarray
+    iterations: int
+    qp_iterations: int
+    worst_violation: float = np.inf
+    stationarity: float = np.inf  # ‖∇f + Jᵀλ_g + λ_x‖∞ at x (= ‖H d‖∞ of the last QP)
+
+
+def _violation(x: np.ndarray, g: np.ndarray, b: dict[str, np.ndarray]) -> float:
+    """‖violation‖₁ of the bounds and rows (NaN counts as infinite)."""
+    with np.errstate(invalid="ignore"):
+        v = (np.maximum(np.maximum(b["lbx"] - x, x - b["ubx"]), 0.0).sum()
+             + np.maximum(np.maximum(b["lbg"] - g, g - b["ubg"]), 0.0).sum())
+    return float(v) if np.isfinite(v) else np.inf
+
+
+def _worst(x: np.ndarray, g: np.ndarray, b: dict[str, np.ndarray]) -> float:
+    with np.errstate(invalid="ignore"):
+        v = max(np.maximum(np.maximum(b["lbx"] - x, x - b["ubx"]), 0.0).max(initial=0.0),
+                np.maximum(np.maximum(b["lbg"] - g, g - b["ubg"]), 0.0).max(initial=0.0))
+    return float(v) if np.isfinite(v) else np.inf
+
+
+def _on_active_face(H: np.ndarray, J: np.ndarray, dual: np.ndarray, n: int) -> np.ndarray:
+    """H + Σ ρᵢ aᵢ aᵢᵀ over the rows aᵢ active at the current multipliers.
+
+    On the active set's face (aᵢᵀ d fixed) the added term is constant, so the QP's answer
+    is unchanged while the active set stays; but H, indefinite in the full space along
+    directions the active rows forbid (the ground point's, −5e4), becomes positive
+    definite when the reduced Hessian is, and needs no convexification: reflecting its
+    negative eigenvalues instead changed the reduced Hessian and made the convergence
+    linear (a factor 0.15–0.18 an iteration).
+    """
+    active = np.flatnonzero(dual != 0.0)
+    if not active.size:
+        return H
+    A = np.vstack([np.eye(n), J])[active]
+    scale = float(np.abs(np.diag(H)).max()) or 1.0
+    rho = scale / np.maximum(np.einsum("ij,ij->i", A, A), 1e-300)
+    return H + (A.T * rho) @ A
+
+
+def _convexified(H: np.ndarray, floor: float) -> np.ndarray:
+    # SciPy's MRRR driver: NumPy's eigh (LAPACK syevd through OpenBLAS's threads) took
+    # 24-28 ms on this 48 x 48 matrix on 2 busy cores, evr 0.5 ms.
+    values, vectors = scipy.linalg.eigh(H, driver="evr")
+    lowest = floor * max(float(np.abs(values).max()), 1.0)
+    return (vectors * np.maximum(np.abs(values), lowest)) @ vectors.T
+
+
+def _qp(H: np.ndarray, grad: np.ndarray, J: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+        sense: np.ndarray, dual: np.ndarray) -> tuple[np.ndarray | None, np.ndarray, int]:
+    """DAQP on min ½dᵀHd + gradᵀd, lo ≤ [I; J] d ≤ hi; (d, multipliers, iterations)."""
+    import daqp
+
+    d, _, flag, info = daqp.solve(
+        H, grad, J, np.minimum(hi, _INFINITY), np.maximum(lo, -_INFINITY), sense,
+        dual_start=dual,
+    )
+    if flag < 1:
+        return None, dual, int(info.get("iterations", 0))
+    return np.asarray(d), np.asarray(info["lam"]), int(info["iterations"])
+
+
+def sqp(
+    ev: NlpEvaluators,
+    x: np.ndarray,
+    lam_x: np.ndarray,
+    lam_g: np.ndarray,
+    bounds: dict[str, np.ndarray],
+    options: SQPOptions = SQPOptions(),
+    trace: list[tuple[Any, ...]] | None = None,
+) -> SQPOutcome:
+    """Solve from (x, λ) by SQP; see the module docstring.
+
+    Args:
+        ev: the problem's evaluators at its parameter values.
+        x: (n,) start; lam_x (n,), lam_g (m,): start multipliers (CasADi's signs:
+            positive at an active upper bound).
+        bounds: ``lbx``, ``ubx`` (n,), ``lbg``, ``ubg`` (m,).
+    """
+    b = bounds
+    n = len(x)
+    x = np.asarray(x, dtype=float).copy()
+    equal = np.concatenate([b["lbx"] == b["ubx"], b["lbg"] == b["ubg"]])
+    sense = np.where(equal, _EQUALITY, 0).astype(np.int32)
+    try:
+        f, grad, g, J = ev.first_order(x)
+    except RuntimeError as error:
+        return SQPOutcome(False, f"evaluation failed: {error}", x, lam_x, lam_g, np.nan,
+                          np.zeros(ev.m), 0, 0)
+    dual = np.concatenate([lam_x, lam_g])
+    # An interior-point solution's multipliers are never exactly zero (about μ/slack on
+    # an inactive row); DAQP reads the initial active set from their signs, and the
+    # active face's term from which are non-zero, so the tiny ones are inactive rows.
+    dual = np.where(np.abs(dual) > 1e-6 * max(float(np.abs(dual).max()), 1e-300), dual, 0.0)
+    penalty = 1.0
+    qp_iterations = 0
+    for iteration in range(options.max_iter):
+        if not (np.isfinite(f) and np.all(np.isfinite(grad)) and np.all(np.isfinite(J))):
+            return SQPOutcome(False, "not finite", x, dual[:n], dual[n:], f, g, iteration,
+                              qp_iterations)
+        H = _convexified(_on_active_face(ev.lagrangian_hessian(x, dual[n:]), J, dual, n),
+                         options.hessian_floor)
+        lo = np.concatenate([b["lbx"] - x, b["lbg"] - g])
+        hi = np.concatenate([b["ubx"] - x, b["ubg"] - g])
+        d, new_dual, k = _qp(H, grad, J, lo, hi, sense, dual)
+        qp_iterations += k
+        if d is None:
+            return SQPOutcome(False, "QP failed", x, dual[:n], dual[n:], f, g, iteration,
+                              qp_iterations)
+        violation = _violation(x, g, b)
+        if trace is not None:
+            trace.append((iteration, f, _worst(x, g, b), float(np.abs(d).max()),
+                          float(np.abs(H @ d).max()), float(np.abs(grad).max()), k))
+        worst = _worst(x, g, b)
+        if np.abs(d).max() <= options.step_tol and worst <= options.feasibility_tol:
+            return SQPOutcome(True, "converged", x, new_dual[:n], new_dual[n:], f, g,
+                              iteration, qp_iterations, worst, float(np.abs(H @ d).max()))
+        penalty = max(penalty, 1.1 * float(np.abs(new_dual).max()))
+        merit = f + penalty * violation
+        slope = float(grad @ d) - penalty * violation  # directional derivative bound
+        step = _line_search(ev, x, d, merit, slope, penalty, b, H, grad, J, g, sense, new_dual)
+        if step is None:
+            return SQPOutcome(False, "line search failed", x, dual[:n], dual[n:], f, g,
+                              iteration, qp_iterations)
+        alpha, x = step
+        dual = dual + alpha * (new_dual - dual)
+        try:
+            f, grad, g, J = ev.first_order(x)
+        except RuntimeError as error:
+            return SQPOutcome(False, f"evaluation failed: {error}", x, dual[:n], dual[n:],
+                              np.nan, g, iteration + 1, qp_iterations)
+    return SQPOutcome(False, "maximum iterations", x, dual[:n], dual[n:], f, g,
+                      options.max_iter, qp_iterations)
+
+
+def _line_search(
+    ev: NlpEvaluators, x: np.ndarray, d: np.ndarray, merit: float, slope: float,
+    penalty: float, b: dict[str, np.ndarray], H: np.ndarray, grad: np.ndarray,
+    J: np.ndarray, g: np.ndarray, sense: np.ndarray, dual: np.ndarray,
+) -> tuple[float, np.ndarray] | None:
+    """(α, x + α d) with sufficient decrease of the ℓ1 merit, trying a second-order
+    correction of the full step first when the full step is rejected."""
+
+    def merit_at(z: np.ndarray) -> float:
+        try:
+            fz, gz = ev.f_g(z)
+        except RuntimeError:
+            return np.inf
+        value = fz + penalty * _violation(z, gz, b)
+        return value if np.isfinite(value) else np.inf
+
+    decrease = 1e-4 * min(slope, 0.0)
+    full = x + d
+    if merit_at(full) <= merit + decrease:
+        return 1.0, full
+    # Second-order correction: the QP again with the rows' values at x + d, so that the
+    # corrected step follows the constraints' curvature.
+    try:
+        _, g_full = ev.f_g(full)
+    except RuntimeError:
+        g_full = None
+    if g_full is not None and np.all(np.isfinite(g_full)):
+        shift = g_full - J @ d
+        lo = np.concatenate([b["lbx"] - x, b["lbg"] - shift])
+        hi = np.concatenate([b["ubx"] - x, b["ubg"] - shift])
+        corrected, _, _ = _qp(H, grad, J, lo, hi, sense, dual)
+        if corrected is not None and merit_at(x + corrected) <= merit + decrease:
+            return 1.0, x + corrected
+    alpha = 0.5
+    for _ in range(30):
+        trial = x + alpha * d
+        if merit_at(trial) <= merit + alpha * decrease:
+            return alpha, trial
+        alpha *= 0.5
+    return None

@@ -1,0 +1,97 @@
+"""The dense SQP of warm re-solves (:mod:`sitstand.optimize.sqp`).
+
+Checked against a closed form (a point's projection on a disc, with an indefinite
+Lagrangian Hessian at the start), against IPOPT on the aided-spring rise after a change
+of the subject, and its fallback: a run that does not converge hands over to IPOPT.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from sitstand.optimize.sqp import NlpEvaluators, SQPOptions, sqp
+from sitstand.scenarios.predict import _numbers, prepare
+from sitstand.scenarios.scenario import load_scenario
+
+
+def _disc_problem():
+    """min (x − a)² + (y − b)² − 0.5·x·y  s.t.  x² + y² ≤ 1,  x ≥ 0 (p = (a, b))."""
+    x = ca.SX.sym("x", 2)
+    p = ca.SX.sym("p", 2)
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", 1)
+    f = ca.sumsqr(x - p) - 0.5 * x[0] * x[1]
+    g = ca.sumsqr(x)
+    H = ca.triu(ca.hessian(lam_f * f + lam_g * g, x)[0])
+    return NlpEvaluators.of_functions(
+        ca.Function("v", [x, p], [f, g]), ca.Function("gf", [x, p], [f, ca.gradient(f, x)]),
+        ca.Function("jg", [x, p], [g, ca.jacobian(g, x)]),
+        ca.Function("h", [x, p, lam_f, lam_g], [H]), [2.0, 1.0],
+    )
+
+
+def test_sqp_matches_ipopt_on_a_disc_with_an_indefinite_hessian():
+    ev = _disc_problem()
+    bounds = {"lbx": np.array([0.0, -np.inf]), "ubx": np.array([np.inf, np.inf]),
+              "lbg": np.array([-np.inf]), "ubg": np.array([1.0])}
+    out = sqp(ev, np.array([0.1, -0.9]), np.zeros(2), np.zeros(1), bounds)
+    assert out.converged, out.message
+    # The reference: IPOPT on the same problem.
+    x = ca.SX.sym("x", 2)
+    nlp = {"x": x, "f": ca.sumsqr(x - ca.DM([2.0, 1.0])) - 0.5 * x[0] * x[1],
+           "g": ca.sumsqr(x)}
+    ref = ca.nlpsol("s", "ipopt", nlp, {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12},
+                                         "print_time": False})(
+        x0=[0.1, -0.9], lbx=[0, -np.inf], ubg=1.0)
+    np.testing.assert_allclose(out.x, np.asarray(ref["x"]).ravel(), atol=1e-8)
+    assert out.lam_g[0] == pytest.approx(float(ref["lam_g"]), rel=1e-6)
+    # First-order conditions hold with the SQP's own multipliers.
+    _, grad, g, J = ev.first_order(out.x)
+    assert np.abs(grad + J.T @ out.lam_g + out.lam_x).max() < 1e-8
+    assert g[0] == pytest.approx(1.0, abs=1e-10)  # the disc's edge is active
+
+
+@pytest.fixture(scope="module")
+def spring_rise():
+    sc = replace(load_scenario("aided-spring"), starts=1)  # stiffness, length, ground free
+    predictor = prepare(sc)
+    full = predictor.compiled
+    # At the samples only (no back-off), so that a change of the subject is all that
+    # moves the optimum; the back-off's re-solves are solve()'s, tested elsewhere.
+    nominal = full.solve(refine=False, **_numbers(sc))
+    assert nominal.status in ("solved", "violated_between_samples")
+    return sc, full, nominal
+
+
+def test_sqp_warm_resolve_equals_ipopt_after_a_mass_change(spring_rise):
+    sc, full, nominal = spring_rise
+    changed = sc.with_subject(replace(sc.subject, mass_kg=sc.subject.mass_kg * 1.05))
+    numbers = _numbers(changed)
+    fast = full.solve(initial=nominal, warm_start=True, method="sqp", refine=False, **numbers)
+    ipopt = full.solve(initial=nominal, warm_start=True, refine=False, **numbers)
+    assert fast.extra["method"] == "sqp", fast.message
+    assert fast.return_status == "SQP_Converged" and ipopt.return_status == "Solve_Succeeded"
+    assert fast.iterations < ipopt.iterations
+    assert fast.objective == pytest.approx(ipopt.objective, rel=1e-6)
+    assert fast.violation_samples <= 1e-8
+
+
+def test_sqp_that_does_not_converge_falls_back_to_ipopt(spring_rise, monkeypatch):
+    sc, full, nominal = spring_rise
+    import sitstand.optimize.sqp as module
+
+    calls = []
+
+    def stopped_early(ev, x, lam_x, lam_g, bounds, options=None):
+        calls.append(1)
+        return module.sqp(ev, x, lam_x, lam_g, bounds, SQPOptions(max_iter=1))
+
+    monkeypatch.setattr(module, "sqp", stopped_early)
+    changed = sc.with_subject(replace(sc.subject, height_m=sc.subject.height_m * 1.03))
+    result = full.solve(initial=nominal, warm_start=True, method="sqp", refine=False,
+                        **_numbers(changed))
+    assert calls and result.extra["method"] == "ipopt"
+    assert result.return_status == "Solve_Succeeded"
