@@ -39,6 +39,11 @@ def subject_chain(mass: float = 70.0, height: float = 1.75) -> tuple[Chain, dict
     return human_chain(body), geometry, body.feet_mass_kg
 
 
+def _feet(geometry: dict, mass: float) -> Feet:
+    """The feet the ground reactions are computed with (the ankle on the floor)."""
+    return Feet(mass, FEET_COM_X, 0.0, geometry["foot_heel_m"], geometry["foot_toe_m"])
+
+
 def _com(chain: Chain, q: np.ndarray) -> np.ndarray:
     qs = ca.SX.sym("q", chain.n)
     f = ca.Function("com", [qs], [centre_of_mass(chain, qs)[:2]]).map(q.shape[0])
@@ -79,7 +84,8 @@ def unaided_run(samples: int = 201, duration: float = 2.0, window: tuple[int, in
              "com_x_m": com[:, 0], "com_y_m": com[:, 1]}
     summary = _summary(name, traj, ("ankle", "knee", "hip"))
     return RunResult(name, traj, summary, geometry, chain, None,
-                     f'# synthetic\nscenario = "{name}"\nduration_s = {duration}\n')
+                     f'# synthetic\nscenario = "{name}"\nduration_s = {duration}\n',
+                     feet=_feet(geometry, feet_mass))
 
 
 def device_spec() -> DeviceSpec:
@@ -120,7 +126,7 @@ def aided_run(samples: int = 201, duration: float = 2.0, name: str = "aided-spri
     geometry = dict(geometry, device_ground_x_m=GROUND_X)
     summary = _summary(name, traj, ("knee", "hip"))
     return RunResult(name, traj, summary, geometry, chain, spec,
-                     f'# synthetic\nscenario = "{name}"\n')
+                     f'# synthetic\nscenario = "{name}"\n', feet=_feet(geometry, feet_mass))
 
 
 _FOLDERS: dict[str, object] = {}

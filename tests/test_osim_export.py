@@ -296,5 +296,5 @@ def test_worker_imports_neither_casadi_nor_sitstand():
             imported |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module:
             imported.add(node.module.split(".")[0])
-    assert imported <= {"__future__", "json", "sys", "traceback", "pathlib", "typing",
+    assert imported <= {"__future__", "json", "os", "sys", "traceback", "pathlib", "typing",
                         "numpy", "opensim"}, imported

@@ -28,8 +28,9 @@ from sitstand.report.run import json_ready, split_device_chain
 from sitstand.report.tables import read_trajectory_csv
 
 RUN_FILES = ("trajectory.csv", "summary.json", "model.osim", "motion.mot", "grf.mot",
-             "external_loads.xml", "joint_angles.png", "joint_torques.png",
-             "ground_reactions.png", "com_cop.png", "animation.gif", "snapshots.png")
+             "external_loads.xml", "id_setup.xml", "README.txt", "joint_angles.png",
+             "joint_torques.png", "ground_reactions.png", "com_cop.png", "animation.gif",
+             "snapshots.png")
 DEVICE_FILES = ("device.png", "singularity.png")
 
 

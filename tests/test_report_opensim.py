@@ -3,9 +3,9 @@
 ``motion.mot`` and ``grf.mot`` must load in OpenSim's ``TimeSeriesTable``, ``model.osim``
 must load, and OpenSim's InverseDynamicsTool on our motion with our model must give our
 torques to 1e-3 N·m: without loads the open human's; with ``external_loads.xml`` (feet on
-the shank at the centre of pressure, device tip on the rod) knee, hip and the device's
-force unchanged while the ankle's moment becomes the feet's weight moment (-x_f W_f), and
-the shoulder's vanishes (the tip's force is the one that frees it).  A run that starts and
+the foot, welded to the ground, at the centre of pressure; device tip on the rod) the
+same, the ankle's included (the feet's reaction acts inboard of it), and the shoulder's
+moment vanishes (the tip's force is the one that frees it).  A run that starts and
 ends in motion and is sampled coarsely checks the refinement and the padding; the same run
 written naively (its samples only, pose held) shows that the check can fail.
 """
@@ -27,7 +27,6 @@ from sitstand.report.opensim_export import (
 )
 
 TOLERANCE_NM = 1e-3
-G = 9.81
 
 
 @pytest.fixture(scope="module")
@@ -50,10 +49,6 @@ def _at(run_time: np.ndarray, tool_time: np.ndarray) -> np.ndarray:
     return k
 
 
-def _feet_moment() -> float:
-    return -FEET_COM_X * subject_chain()[2] * G
-
-
 def test_unaided_files_load_and_inverse_dynamics_matches(opensim, folder):
     out, runs, _ = folder
     run, sub = runs["unaided"], out / "unaided"
@@ -62,11 +57,15 @@ def test_unaided_files_load_and_inverse_dynamics_matches(opensim, folder):
                            tables=[motion, grf])
     assert report.coordinate_names == ("ankle", "knee", "hip")
     assert report.model["constraints"] == []
+    foot = report.body("foot")  # the feet's mass at their centre of mass
+    assert foot["mass"] == pytest.approx(subject_chain()[2], rel=1e-15)
+    assert foot["mass_center"][0] == pytest.approx(FEET_COM_X, rel=1e-15)
     t = run.trajectory["time_s"]
     table = report.tables[str(motion)]
     assert table["labels"] == ["ankle", "knee", "hip"] and table["in_degrees"] == "yes"
     pads = round(PAD_S / MAX_STEP_S)
-    assert table["n_rows"] == t.size + 2 * pads
+    refined = round((t[-1] - t[0]) / MAX_STEP_S) + 1  # the 100 Hz run written at 1 kHz
+    assert table["n_rows"] == refined + 2 * pads
     assert table["time_range"] == pytest.approx([t[0] - PAD_S, t[-1] + PAD_S])
     table = report.tables[str(grf)]
     assert table["labels"][:6] == ["feet_ground_force_vx", "feet_ground_force_vy",
@@ -81,14 +80,12 @@ def test_unaided_files_load_and_inverse_dynamics_matches(opensim, folder):
     diff = np.abs(tool.columns(["ankle", "knee", "hip"])[k] - ours).max()
     assert diff < TOLERANCE_NM, f"OpenSim's inverse dynamics differs by {diff:.3g} N·m"
 
-    # the feet's reaction on the shank at the centre of pressure: only the feet's weight
-    # moment is left at the ankle; knee and hip do not see a load on the shank
+    # the feet's reaction acts on the welded foot, inboard of the ankle: nothing changes
     loaded = opensim_check(model, motion=motion, external_loads=sub / "external_loads.xml",
                            time_range=motion_window(run)).tool
     assert loaded is not None
     got = loaded.columns(["ankle", "knee", "hip"])[_at(t, loaded.time)]
-    assert np.abs(got[:, 1:] - ours[:, 1:]).max() < TOLERANCE_NM
-    assert np.abs(got[:, 0] - _feet_moment()).max() < TOLERANCE_NM
+    assert np.abs(got - ours).max() < TOLERANCE_NM
 
 
 def test_aided_files_with_the_device_and_its_tip_load(opensim, folder):
@@ -113,7 +110,7 @@ def test_aided_files_with_the_device_and_its_tip_load(opensim, folder):
     assert abs(traj["knee_qdd_rad_s2"][0]) > 0.5 and abs(traj["knee_qdd_rad_s2"][-1]) > 0.5
     for name, ours in (("knee", traj["knee_tau_Nm"]), ("hip", traj["hip_tau_Nm"]),
                        ("device", traj["device_force_N"]), ("shoulder", 0 * t),
-                       ("ankle", np.full(t.size, _feet_moment()))):
+                       ("ankle", 0 * t)):  # both passive: the tip's force frees them
         diff = np.abs(tool.column(name)[k] - ours).max()
         assert diff < TOLERANCE_NM, f"{name}: OpenSim differs by {diff:.3g}"
     assert np.abs(traj["device_force_N"]).max() > 50.0

@@ -11,6 +11,8 @@ Usage: ``python _opensim_worker.py JOB.json`` where the job is::
      "motion": path | null,            # .mot/.sto of coordinates -> InverseDynamicsTool
      "external_loads": path | null,    # ExternalLoads .xml (its data file beside it)
      "time_range": [t0, t1] | null,    # for the tool (default: the whole motion)
+     "setup": path | null,             # an InverseDynamicsTool setup .xml, run as it is
+                                       # (from its own folder; results into workdir)
      "states": path | null,            # .npz with time (N,), q, qd, qdd (N, n_coords) in
                                        # the model's coordinate order -> ID solver, exact
      "tables": [path, ...]}            # .mot/.sto files to read with TimeSeriesTable
@@ -20,7 +22,8 @@ coordinates, bodies' mass / mass centre / inertia, constraints) and, when asked,
 generalised forces from the tool (``tool``: time, labels, data (N, n)) and from the
 solver at the exact states (``solver``: time, labels = coordinate names, data, and
 ``constraint_error``: the largest position-constraint error at those states), and for
-each of ``tables`` its column labels, row count, first and last time (``tables``).
+each of ``tables`` its column labels, row count, first and last time (``tables``); for a
+``setup``, the generalised forces it writes (``setup_tool``: time, labels, data).
 Exit status 0 on success; on failure a one-line message on stderr and status 1
 (3 when ``opensim`` cannot be imported).
 """
@@ -28,6 +31,7 @@ Exit status 0 on success; on failure a one-line message on stderr and status 1
 from __future__ import annotations
 
 import json
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -61,6 +65,7 @@ def _model_info(osim: Any, model: Any, state: Any) -> dict[str, Any]:
                 int(c.getMotionType()), str(c.getMotionType())),
             "default_value": c.getDefaultValue(),
             "value": c.getValue(state),
+            "range": [c.getRangeMin(), c.getRangeMax()],
             "joint": c.getJoint().getName(),
         })
     for i in range(bodies.getSize()):
@@ -116,6 +121,25 @@ def _run_tool(osim: Any, job: dict[str, Any], workdir: Path) -> dict[str, Any]:
     if not tool.run():
         raise RuntimeError("OpenSim InverseDynamicsTool.run() returned false")
     return _read_table(osim, workdir / "inverse_dynamics.sto")
+
+
+def _run_setup(osim: Any, job: dict[str, Any], workdir: Path) -> dict[str, Any]:
+    """Run an InverseDynamicsTool setup file as the GUI would, its results into workdir.
+
+    Its paths are relative to its folder, so it is loaded and run from there; only the
+    results directory is changed (the tool must not write into a folder it was given).
+    """
+    setup = Path(job["setup"]).resolve()
+    here = os.getcwd()
+    os.chdir(setup.parent)
+    try:
+        tool = osim.InverseDynamicsTool(str(setup), True)
+        tool.setResultsDir(str(workdir))
+        if not tool.run():
+            raise RuntimeError(f"OpenSim InverseDynamicsTool.run() returned false for {setup}")
+        return _read_table(osim, workdir / tool.getOutputGenForceFileName())
+    finally:
+        os.chdir(here)
 
 
 def _mobility_indices(model: Any, state: Any) -> list[int]:
@@ -215,6 +239,8 @@ def main(argv: list[str]) -> int:
         result["tables"] = tables
         if job.get("motion"):
             result["tool"] = _run_tool(osim, job, workdir)
+        if job.get("setup"):
+            result["setup_tool"] = _run_setup(osim, job, workdir)
         if job.get("states"):
             result["solver"] = _run_solver(osim, job)
     except Exception as exc:

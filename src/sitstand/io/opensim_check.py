@@ -11,7 +11,9 @@ Two ways to get OpenSim's inverse dynamics:
   filter), which fits splines to the coordinates and differentiates them — the path a
   user of the GUI takes;
 * ``states=`` exact ``(time, q, qd, qdd)``: OpenSim's ``InverseDynamicsSolver`` at those
-  states, no splines — separates modelling differences from differentiation error.
+  states, no splines — separates modelling differences from differentiation error;
+* ``setup=`` an InverseDynamicsTool setup file (a results folder's ``id_setup.xml``), run
+  as it is, from its own folder, as the GUI runs it (only its results go elsewhere).
 
 OpenSim's inverse dynamics ignores constraint forces (its multipliers are zero); loads
 that close a loop must be given as external loads.
@@ -92,7 +94,8 @@ class OpenSimReport:
     Attributes:
         version: OpenSim's version string.
         model: the model as OpenSim read it: ``gravity`` (3), ``coordinates`` (name,
-            motion_type, default_value, value after assembly, joint), ``bodies`` (name,
+            motion_type, default_value, value after assembly, range [min, max] rad or
+            m, joint), ``bodies`` (name,
             mass kg, mass_center (3) m, inertia (6) kg·m² as Ixx Iyy Izz Ixy Ixz Iyz about
             the mass centre), ``constraints`` (names), ``n_q``, ``n_u``.
         tool: the InverseDynamicsTool's output, if a motion was given.
@@ -100,6 +103,7 @@ class OpenSimReport:
         constraint_error: largest position-constraint error at those states (m), if any.
         tables: per file given in ``tables``, what OpenSim's ``TimeSeriesTable`` read:
             ``labels``, ``n_rows``, ``time_range`` (s), ``in_degrees`` (header text).
+        setup_tool: the generalised forces of the ``setup`` file's tool, if given.
     """
 
     version: str
@@ -108,6 +112,7 @@ class OpenSimReport:
     solver: GeneralisedForces | None = None
     constraint_error: float | None = None
     tables: dict[str, dict[str, Any]] = field(default_factory=dict)
+    setup_tool: GeneralisedForces | None = None
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
@@ -128,6 +133,7 @@ def opensim_check(
     states: tuple[Any, Any, Any, Any] | None = None,
     time_range: tuple[float, float] | None = None,
     tables: Sequence[str | Path] = (),
+    setup: str | Path | None = None,
     python: str | None = None,
     timeout_s: float = 300.0,
 ) -> OpenSimReport:
@@ -143,6 +149,8 @@ def opensim_check(
         tables: storage files (``.mot``/``.sto``) to read with OpenSim's
             ``TimeSeriesTable`` (reported in :attr:`OpenSimReport.tables`, keyed by the
             path as given).
+        setup: an InverseDynamicsTool setup ``.xml`` to run as it is (its paths relative
+            to its folder); its results are read back, not left beside it.
         python: interpreter to run the worker (default: this one).
         timeout_s: give up after this long.
 
@@ -151,7 +159,8 @@ def opensim_check(
         OpenSimUnavailable: the interpreter cannot import ``opensim``.
         OpenSimError: OpenSim failed (its stderr is kept in the exception).
     """
-    named = [("model", model), ("motion", motion), ("external_loads", external_loads)]
+    named = [("model", model), ("motion", motion), ("external_loads", external_loads),
+             ("setup", setup)]
     for label, path in named + [("table", t) for t in tables]:
         if path is not None and not Path(path).is_file():
             raise InputError(f"{path}: no such {label} file")
@@ -167,6 +176,7 @@ def opensim_check(
             "time_range": list(time_range) if time_range is not None else None,
             "states": None,
             "tables": list(table_paths),
+            "setup": str(Path(setup).resolve()) if setup is not None else None,
         }
         if states is not None:
             time, q, qd, qdd = (np.asarray(x, dtype=float) for x in states)
@@ -195,6 +205,7 @@ def opensim_check(
         solver=_table(solver),
         constraint_error=solver.get("constraint_error") if solver else None,
         tables={table_paths[k]: v for k, v in result.get("tables", {}).items()},
+        setup_tool=_table(result.get("setup_tool")),
     )
 
 

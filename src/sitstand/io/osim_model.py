@@ -11,7 +11,21 @@ OpenSim GUI and OpenSim's inverse dynamics can be compared with ours:
   coordinate's value is the DH joint variable: radians (degrees in a ``.mot`` with
   ``inDegrees=yes``) for revolute joints, metres for prismatic ones;
 * gravity as in the chain ((0, -9.81, 0): y up); the ground frame is the chain's frame 0
-  (at the ankle).
+  (at the ankle);
+* with ``feet=`` (:class:`sitstand.dynamics.ground.Feet`), a body ``foot`` **welded to the
+  ground** at the ankle (``foot_weld``, a ``WeldJoint``) and the ankle's ``PinJoint``
+  hung from it.  sitstand's feet are not links of the chain: they rest on the floor, and
+  the ground reaction is that of the feet (the ankle's reaction plus the feet's weight,
+  :mod:`sitstand.dynamics.ground`).  So the foot is the chain's fixed base, with the feet's
+  mass at their centre of mass (``com_x_m`` in front of the ankle; its height does not
+  matter for a body at rest, it is put halfway down to the floor) and no rotational
+  inertia (it never turns).  The feet's ground reaction is applied to that body (see
+  :mod:`sitstand.report.opensim_export`); being inboard of the ankle it does not enter the
+  ankle's moment, which is then the moment the feet exert on the shank, as sitstand's;
+  the weld carries the difference between the reaction and what the feet pass on, which
+  is zero when the reaction is right (what OpenSim reports as the weld's body forces);
+* each coordinate's ``range`` is the given ``ranges`` (the scenario's joint limits), else
+  ±2π rad (±2 m for a slider), widened to hold the default value.
 
 How a modified-DH row becomes an OpenSim joint (Craig:
 ``T = Rot_x(alpha) · Trans_x(a) · Rot_z(theta0 [+ q]) · Trans_z(d0 [+ q])``, q adding to
@@ -58,6 +72,7 @@ from typing import Any
 
 import numpy as np
 
+from sitstand.dynamics.ground import Feet
 from sitstand.errors import InputError
 from sitstand.mechanism.chain import Chain, Joint, JointType, Link, validate
 
@@ -66,6 +81,10 @@ OSIM_VERSION = "40000"
 
 SHOULDER = "shoulder"
 DEVICE = "device"
+FOOT = "foot"
+"""The feet's body (welded to the ground at the ankle) and the name of its weld is
+``foot_weld``."""
+FOOT_WELD = "foot_weld"
 
 
 @dataclass(frozen=True)
@@ -158,6 +177,8 @@ def osim_model_xml(
     device: DeviceSpec | None = None,
     default_q: Sequence[float] | np.ndarray | None = None,
     loops: Sequence[Any] = (),
+    feet: Feet | None = None,
+    ranges: Sequence[tuple[float, float] | None] | None = None,
 ) -> str:
     """The OpenSim model of a chain (and optionally the device) as ``.osim`` XML text.
 
@@ -173,6 +194,11 @@ def osim_model_xml(
             close them (OpenSim assembles the model to the nearest closed pose).
         loops: cut joints (:class:`PinToPoint` or ``LoopClosure`` objects) written as
             ``PointConstraint``s.
+        feet: add the body ``foot`` welded to the ground at the ankle, the chain hung
+            from it (mass ``feet.mass_kg`` kg; see the module docstring).
+        ranges: per coordinate (chain joints first, then the device's two) its
+            ``(low, high)`` range, rad (m for a slider), or None for the default ±2π
+            (±2 m); fewer entries than coordinates leave the rest at the default.
 
     Returns:
         the XML document (UTF-8 text).
@@ -191,8 +217,9 @@ def osim_model_xml(
         q0 = np.concatenate([q0, device_closure(chain, device, q0)])
         closures.append(PinToPoint(DEVICE, np.zeros(3), ground_point, None, "device_tip"))
     names = [_body_name(j) for j in full.joints]
-    if len(set(names)) != len(names):
+    if len(set(names + ([FOOT] if feet is not None else []))) != len(names) + (feet is not None):
         raise InputError(f"{chain.name}: body names are not unique: {names}")
+    limits = _ranges(full, ranges)
 
     doc = ET.Element("OpenSimDocument", Version=OSIM_VERSION)
     model = _sub(doc, "Model", name=name or chain.name)
@@ -205,13 +232,19 @@ def osim_model_xml(
     _frame_geometry(ground, 0.2)
 
     bodies = _sub(_sub(model, "BodySet", name="bodyset"), "objects")
+    if feet is not None:
+        _foot_body(bodies, feet)
     for i, joint in enumerate(full.joints):
         _body(bodies, names[i], joint.link, _segment_vector(full, i))
 
     joints = _sub(_sub(model, "JointSet", name="jointset"), "objects")
+    base = "/ground"
+    if feet is not None:
+        _weld(joints, FOOT_WELD, "/ground", f"/bodyset/{FOOT}")
+        base = f"/bodyset/{FOOT}"
     for i, joint in enumerate(full.joints):
-        parent = "/ground" if i == 0 else f"/bodyset/{names[i - 1]}"
-        _joint(joints, joint, parent, f"/bodyset/{names[i]}", float(q0[i]))
+        parent = base if i == 0 else f"/bodyset/{names[i - 1]}"
+        _joint(joints, joint, parent, f"/bodyset/{names[i]}", float(q0[i]), limits[i])
 
     constraints = _sub(_sub(model, "ConstraintSet", name="constraintset"), "objects")
     for k, loop in enumerate(closures):
@@ -228,10 +261,13 @@ def write_osim(
     device: DeviceSpec | None = None,
     default_q: Sequence[float] | np.ndarray | None = None,
     loops: Sequence[Any] = (),
+    feet: Feet | None = None,
+    ranges: Sequence[tuple[float, float] | None] | None = None,
 ) -> Path:
     """Write :func:`osim_model_xml` to ``path`` (a ``.osim`` file); returns the path."""
     path = Path(path)
-    text = osim_model_xml(chain, name=name, device=device, default_q=default_q, loops=loops)
+    text = osim_model_xml(chain, name=name, device=device, default_q=default_q, loops=loops,
+                          feet=feet, ranges=ranges)
     path.write_text(text)
     return path
 
@@ -291,14 +327,35 @@ def _body(parent: ET.Element, name: str, link: Link, segment: np.ndarray) -> Non
     _text(b, "inertia", _vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
 
 
-def _joint(parent: ET.Element, joint: Joint, parent_path: str, child_path: str, q0: float) -> None:
+def _ranges(
+    chain: Chain, ranges: Sequence[tuple[float, float] | None] | None
+) -> list[tuple[float, float]]:
+    """Every coordinate's (low, high): as given, else ±2π rad / ±2 m."""
+    given = list(ranges or ())
+    if len(given) > chain.n:
+        raise InputError(f"ranges: {len(given)} entries for {chain.n} coordinates")
+    out = []
+    for i, joint in enumerate(chain.joints):
+        default = (-2 * math.pi, 2 * math.pi) if joint.is_revolute else (-2.0, 2.0)
+        pair = given[i] if i < len(given) and given[i] is not None else default
+        low, high = (float(x) for x in pair)  # type: ignore[union-attr]
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise InputError(f"ranges.{joint.name}: expected finite low < high, got {pair}")
+        out.append((low, high))
+    return out
+
+
+def _joint(
+    parent: ET.Element, joint: Joint, parent_path: str, child_path: str, q0: float,
+    limits: tuple[float, float],
+) -> None:
     revolute = joint.type is JointType.REVOLUTE
     j = _sub(parent, "PinJoint" if revolute else "SliderJoint", name=f"{joint.name}_joint")
     _text(j, "socket_parent_frame", "parent_offset")
     _text(j, "socket_child_frame", "child_offset")
     c = _sub(_sub(j, "coordinates"), "Coordinate", name=joint.name)
     _text(c, "default_value", _num(q0))
-    low, high = (-2 * math.pi, 2 * math.pi) if revolute else (-2.0, 2.0)
+    low, high = limits
     _text(c, "range", _vec([min(low, q0), max(high, q0)]))
     _text(c, "clamped", "false")
     _text(c, "locked", "false")
@@ -311,6 +368,45 @@ def _joint(parent: ET.Element, joint: Joint, parent_path: str, child_path: str, 
     _offset_frame(frames, "parent_offset", parent_path, [a, 0.0, 0.0], R_parent @ R_slide)
     # Child side: the constant offset d0 along z, then the same x-onto-z turn.
     _offset_frame(frames, "child_offset", child_path, [0.0, 0.0, -d0], R_slide)
+
+
+def _weld(parent: ET.Element, name: str, parent_path: str, child_path: str) -> None:
+    """A ``WeldJoint`` whose two frames coincide (the child's frame is the parent's)."""
+    j = _sub(parent, "WeldJoint", name=name)
+    _text(j, "socket_parent_frame", "parent_offset")
+    _text(j, "socket_child_frame", "child_offset")
+    frames = _sub(j, "frames")
+    _offset_frame(frames, "parent_offset", parent_path, np.zeros(3), np.eye(3))
+    _offset_frame(frames, "child_offset", child_path, np.zeros(3), np.eye(3))
+
+
+def _foot_body(parent: ET.Element, feet: Feet) -> None:
+    """The feet: frame at the ankle (the ground's), drawn from heel to toe on the floor."""
+    for label, value in (("mass_kg", feet.mass_kg), ("com_x_m", feet.com_x_m),
+                         ("ankle_height_m", feet.ankle_height_m), ("heel_m", feet.heel_m),
+                         ("toe_m", feet.toe_m)):
+        if not math.isfinite(float(value)):
+            raise InputError(f"feet.{label}: must be a finite number, got {value}")
+    if feet.mass_kg < 0:
+        raise InputError(f"feet.mass_kg: must be >= 0, got {feet.mass_kg}")
+    h = float(feet.ankle_height_m)
+    b = _sub(parent, "Body", name=FOOT)
+    _frame_geometry(b, 0.1)
+    length = float(feet.heel_m + feet.toe_m)
+    if length > 1e-9:
+        components = _sub(b, "components")
+        f = _sub(components, "PhysicalOffsetFrame", name=f"{FOOT}_geometry_frame")
+        _text(f, "socket_parent", "..")
+        _text(f, "translation", _vec([(feet.toe_m - feet.heel_m) / 2, -h / 2, 0.0]))
+        _text(f, "orientation", _vec(np.zeros(3)))
+        geometry = _sub(f, "attached_geometry")
+        e = _sub(geometry, "Ellipsoid", name=f"{FOOT}_geometry")
+        _text(e, "socket_frame", "..")
+        _text(e, "radii", _vec([length / 2, max(h / 2, 0.01), 0.04]))
+    _text(b, "mass", _num(feet.mass_kg))
+    # at rest: the centre of mass's height and the inertia never matter
+    _text(b, "mass_center", _vec([feet.com_x_m, -h / 2, 0.0]))
+    _text(b, "inertia", _vec(np.zeros(6)))
 
 
 def _offset_frame(
@@ -415,6 +511,8 @@ def _numeric_frames(chain: Chain, q: np.ndarray) -> list[tuple[np.ndarray, np.nd
 
 __all__ = [
     "DEVICE",
+    "FOOT",
+    "FOOT_WELD",
     "SHOULDER",
     "DeviceSpec",
     "PinToPoint",

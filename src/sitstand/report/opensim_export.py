@@ -1,7 +1,11 @@
-"""A run's OpenSim files: ``model.osim``, ``motion.mot``, ``grf.mot`` and ``external_loads.xml``.
+"""A run's OpenSim files: ``model.osim``, ``motion.mot``, ``grf.mot``, ``external_loads.xml``,
+``id_setup.xml`` and ``README.txt``.
 
 * ``model.osim`` — :func:`sitstand.io.osim_model.write_osim` of the run's human chain (and
-  its device, with the tip pinned to the ground point), opening in the first pose.
+  its device, with the tip pinned to the ground point), opening in the first pose, on a
+  body ``foot`` welded to the ground at the ankle (the run's feet: their mass at their
+  centre of mass; massless without ``run.feet``).  Coordinate ranges: the scenario's
+  joint limits (``run.joint_limits``).
 * ``motion.mot`` — the coordinates ``ankle``, ``knee``, ``hip`` (and ``shoulder``,
   ``device``) as OpenSim wants them: degrees with ``inDegrees=yes``, the device's slide in
   metres.  OpenSim's InverseDynamicsTool differentiates splines fitted to these samples,
@@ -19,21 +23,29 @@
     there, which the blend avoids (see :func:`end_states` for the figures).
 
   The pad is not part of the prediction: analyse ``[time_s[0], time_s[-1]]`` (the
-  ``time_range`` of OpenSim's tool), as :func:`motion_window` says.
+  ``time_range`` of ``id_setup.xml``), as :func:`motion_window` says; over the pads the
+  tool reports the torques of a made-up motion.
 * ``grf.mot`` — the ground reactions in OpenSim's ExternalLoads layout
   (:func:`sitstand.io.opensim_files.write_external_loads`): prefix ``feet_`` — the
   feet's reaction (``feet_grf_x_N``, ``feet_grf_y_N``) acting at the centre of pressure on
-  the floor ``(cop_x_m, 0, 0)`` (the ankle where the centre of pressure is undefined),
-  applied to body ``shank`` (the model has no feet: they are pinned at the ankle); prefix
-  ``device_`` — the device tip's reaction (``tip_grf_x_N``, ``tip_grf_y_N``) at its
+  the floor ``(cop_x_m, -h, 0)``, h the ankle's height above the floor (the floor point
+  below the ankle where the centre of pressure is undefined), applied to body ``foot``;
+  prefix ``device_`` — the device tip's reaction (``tip_grf_x_N``, ``tip_grf_y_N``) at its
   ground point, applied to body ``rod``.  No free moments.  Sampled at the run's times,
   with the end values held over the same pads as the motion.
 * ``external_loads.xml`` — the ExternalLoads file naming ``grf.mot`` and those bodies.
+* ``id_setup.xml`` — the InverseDynamicsTool's setup: this model, this motion, these
+  loads, the run's time range, no filtering (the coordinates are exact), generalised
+  forces to ``inverse_dynamics.sto`` (in this folder when the tool runs).
+* ``README.txt`` — how to open and run it all in the OpenSim GUI, and what to expect.
 
-What OpenSim's inverse dynamics then gives, with ``external_loads.xml``: knee, hip (and
-the device's force) as sitstand's; the ankle's moment less the moment of the feet's
-reaction about the ankle (for feet pinned at the floor with weight W_f at x_f that is
-``-x_f W_f``, i.e. 0 for massless feet); without the loads, the open chain's torques.
+What OpenSim's inverse dynamics then gives, with ``external_loads.xml``: every joint as
+sitstand's (the ankle's moment is the feet's on the shank: the feet's reaction acts on the
+foot, inboard of the ankle), and the device's force; the shoulder's moment 0 (the tip's
+reaction is what frees it).  The feet's reaction does not enter any of them: the weld carries it.
+Freed from the ground (a planar joint instead of the weld), the foot's three residual
+forces vanish when the reaction, its point on the floor and the feet's weight balance what
+the ankle passes down, which ``tests/test_report_opensim.py`` checks.
 """
 
 from __future__ import annotations
@@ -44,6 +56,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import BPoly
 
+from sitstand.dynamics.ground import Feet
 from sitstand.errors import InputError
 from sitstand.io.opensim_files import (
     GroundReaction,
@@ -51,20 +64,25 @@ from sitstand.io.opensim_files import (
     write_external_loads,
     write_external_loads_xml,
 )
-from sitstand.io.osim_model import device_closure, write_osim
+from sitstand.io.osim_model import FOOT, device_closure, write_osim
 from sitstand.report.run import (
     HUMAN_JOINTS,
     PRISMATIC,
     RunResult,
+    geometry_value,
     joints_of,
     q_key,
     rate_keys,
     series,
 )
 
-MAX_STEP_S = 0.01
-"""Largest step between samples of ``motion.mot`` (100 Hz: OpenSim's spline derivatives
-are then good to ~1e-6 N·m on a smooth rise, as measured by :mod:`.opensim_check`)."""
+MAX_STEP_S = 0.001
+"""Largest step between samples of ``motion.mot``, s (1 kHz).  OpenSim's quintic splines
+are good to ~1e-6 N·m on a smooth rise at 100 Hz already (:mod:`.opensim_check`), but a
+prediction is a cubic B-spline whose third derivative jumps at its knots, which the
+splines smooth over a few samples; that error is proportional to the step (measured on
+the unaided preset, at its knot t = 0.25 s: ankle 0.53 N·m at 100 Hz, 0.26 at 200 Hz,
+0.11 at 500 Hz, 0.053 at 1 kHz; the median sample ~1e-7 N·m at 1 kHz)."""
 PAD_S = 0.25
 """Extra time before and after the run in ``motion.mot`` and ``grf.mot``, s."""
 
@@ -72,6 +90,9 @@ MODEL = "model.osim"
 MOTION = "motion.mot"
 GRF = "grf.mot"
 LOADS = "external_loads.xml"
+ID_SETUP = "id_setup.xml"
+README = "README.txt"
+ID_OUTPUT = "inverse_dynamics.sto"
 
 
 def coordinates(run: RunResult) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
@@ -203,11 +224,33 @@ def _held(values: np.ndarray, n_before: int, n_after: int) -> np.ndarray:
                            np.repeat(values[-1:], n_after, axis=0)])
 
 
+def run_feet(run: RunResult) -> Feet:
+    """The run's feet, or massless feet with the ankle on the floor (drawn heel to toe)."""
+    if run.feet is not None:
+        return run.feet
+    return Feet(0.0, 0.0, 0.0, float(geometry_value(run, "foot_heel_m")),
+                float(geometry_value(run, "foot_toe_m")))
+
+
+def joint_ranges(run: RunResult) -> list[tuple[float, float]] | None:
+    """``model.osim``'s human coordinate ranges: the run's joint limits, rad (or None)."""
+    if run.joint_limits is None:
+        return None
+    low, high = (np.asarray(x, dtype=float).reshape(-1) for x in run.joint_limits)
+    if low.shape != (3,) or high.shape != (3,):
+        raise InputError(f"{run.name}.joint_limits: expected (q_min, q_max) of 3 joints each")
+    return [(float(a), float(b)) for a, b in zip(low, high)]
+
+
 def write_opensim_files(folder: Path, run: RunResult) -> list[Path]:
-    """Write ``model.osim``, ``motion.mot``, ``grf.mot`` and ``external_loads.xml``."""
+    """Write ``model.osim``, ``motion.mot``, ``grf.mot``, ``external_loads.xml``,
+    ``id_setup.xml`` and ``README.txt`` (the loads' two files only when the run has
+    ground reactions); returns the paths written."""
     names, time, q = motion_samples(run)
+    feet = run_feet(run)
     model = write_osim(folder / MODEL, run.chain, name=run.name, device=run.device_spec,
-                       default_q=q[np.searchsorted(time, motion_window(run)[0]), :3])
+                       default_q=q[np.searchsorted(time, motion_window(run)[0]), :3],
+                       feet=feet, ranges=joint_ranges(run))
     motion = folder / MOTION
     write_coordinates(motion, time, {n: q[:, i] for i, n in enumerate(names)},
                       translational=[n for n in names if n in PRISMATIC])
@@ -223,9 +266,10 @@ def write_opensim_files(folder: Path, run: RunResult) -> list[Path]:
         cop = series(traj, "cop_x_m")
         cop = np.zeros(n) if cop is None else np.where(np.isfinite(cop), cop, 0.0)
         force = np.column_stack([fx, fy, np.zeros(n)])
-        point = np.column_stack([cop, np.zeros((n, 2))])
+        # on the floor, h below the ankle (the ground frame's origin)
+        point = np.column_stack([cop, np.full(n, -float(feet.ankle_height_m)), np.zeros(n)])
         loads["feet"] = GroundReaction(force, point, np.zeros((n, 3)))
-        bodies["feet"] = "shank"
+        bodies["feet"] = FOOT
     tx, ty = series(traj, "tip_grf_x_N"), series(traj, "tip_grf_y_N")
     if run.device_spec is not None and tx is not None and ty is not None:
         ground = np.asarray(run.device_spec.ground_point, dtype=float)
@@ -237,7 +281,7 @@ def write_opensim_files(folder: Path, run: RunResult) -> list[Path]:
             if not (np.all(np.isfinite(load.force))):
                 raise InputError(f"{run.name}.trajectory: {key} ground reaction is not finite")
         # the same pads as the motion, the end values held
-        step0, step1 = min(t[1] - t[0], MAX_STEP_S), min(t[-1] - t[-2], MAX_STEP_S)
+        step0, step1 = t[1] - t[0], t[-1] - t[-2]  # held values: any step will do
         n0, n1 = math.ceil(PAD_S / step0 - 1e-9), math.ceil(PAD_S / step1 - 1e-9)
         padded_time = np.concatenate([t[0] - np.arange(n0, 0, -1) * step0, t,
                                       t[-1] + np.arange(1, n1 + 1) * step1])
@@ -246,18 +290,137 @@ def write_opensim_files(folder: Path, run: RunResult) -> list[Path]:
         write_external_loads(folder / GRF, padded_time, padded)
         write_external_loads_xml(folder / LOADS, GRF, bodies)
         written += [folder / GRF, folder / LOADS]
-    return written
+    window = motion_window(run)
+    setup = folder / ID_SETUP
+    setup.write_text(id_setup_xml(run.name, window, loads=bool(loads)), encoding="utf-8")
+    readme = folder / README
+    readme.write_text(readme_text(run, window, names, loads=bool(loads)), encoding="utf-8")
+    return written + [setup, readme]
 
+
+def id_setup_xml(name: str, window: tuple[float, float], loads: bool = True) -> str:
+    """The InverseDynamicsTool setup of a run's folder (paths relative to the folder).
+
+    Args:
+        name: the tool's name (the run's).
+        window: ``(t0, t1)`` s, the run's own time range (not the pads of ``motion.mot``).
+        loads: name ``external_loads.xml`` (else the open chain's torques).
+    """
+    from xml.sax.saxutils import escape
+
+    t0, t1 = window
+    external = LOADS if loads else "Unassigned"
+    return (
+        '<?xml version="1.0" encoding="UTF-8" ?>\n'
+        '<OpenSimDocument Version="40000">\n'
+        f'\t<InverseDynamicsTool name="{escape(name)}">\n'
+        "\t\t<!--Written by sitstand. Paths are relative to this file's folder.-->\n"
+        "\t\t<results_directory>.</results_directory>\n"
+        f"\t\t<model_file>{MODEL}</model_file>\n"
+        "\t\t<!--The run's own time range; motion.mot is padded beyond it.-->\n"
+        f"\t\t<time_range>{t0!r} {t1!r}</time_range>\n"
+        "\t\t<forces_to_exclude />\n"
+        f"\t\t<external_loads_file>{external}</external_loads_file>\n"
+        f"\t\t<coordinates_file>{MOTION}</coordinates_file>\n"
+        "\t\t<!--No filtering: the coordinates are the prediction's, exact.-->\n"
+        "\t\t<lowpass_cutoff_frequency_for_coordinates>-1</lowpass_cutoff_frequency_for_coordinates>\n"
+        f"\t\t<output_gen_force_file>{ID_OUTPUT}</output_gen_force_file>\n"
+        "\t</InverseDynamicsTool>\n"
+        "</OpenSimDocument>\n"
+    )
+
+
+def readme_text(run: RunResult, window: tuple[float, float], names: tuple[str, ...],
+                loads: bool = True) -> str:
+    """``README.txt``: what the OpenSim files are, how to run them in the GUI, what to expect."""
+    import textwrap
+
+    t0, t1 = window
+    device = run.device_spec is not None
+
+    def item(name: str, text: str) -> str:
+        return textwrap.fill(text, 79, initial_indent=f"  {name:19s} ",
+                             subsequent_indent=" " * 22)
+
+    def para(text: str) -> str:
+        return textwrap.fill(text, 79, initial_indent="  ", subsequent_indent="  ")
+
+    bodies = "foot (welded to the ground at the ankle), shank, thigh, hat" + (
+        ", sleeve and rod (the device, its tip pinned to its ground point)" if device else "")
+    files = [
+        item(MODEL, f"the model: bodies {bodies}; coordinates {', '.join(names)} "
+                    "(sitstand's joint variables).  Coordinate ranges: the scenario's joint "
+                    "limits."),
+        item(MOTION, f"the coordinates (degrees; the device's slide in metres) from "
+                     f"{t0 - PAD_S:g} to {t1 + PAD_S:g} s.  The run is {t0:g} to {t1:g} s; "
+                     f"the {PAD_S:g} s before and after it are padding for OpenSim's "
+                     "splines."),
+    ]
+    if loads:
+        files += [
+            item(GRF, "the ground reactions: the feet's on body 'foot', at the centre of "
+                      "pressure on the floor" + ("; the device tip's on body 'rod', at its "
+                                                  "ground point." if device else ".")),
+            item(LOADS, f"the ExternalLoads that apply {GRF} to the model."),
+        ]
+    files.append(item(ID_SETUP, "the Inverse Dynamics setup: this model and motion, the "
+                                "run's time range, no filtering" +
+                                (", the external loads attached." if loads else ".")))
+    expect = [f"  {j + '_moment (N.m)':21s}= " + (
+        f"trajectory.csv's {j}_tau_Nm" if f"{j}_tau_Nm" in run.trajectory
+        else "0 (a passive joint in this scenario)") for j in HUMAN_JOINTS]
+    if device:
+        expect += [f"  {'device_force (N)':21s}= trajectory.csv's device_force_N",
+                   f"  {'shoulder_moment':21s}= 0 (the sleeve turns freely at the shoulders)"]
+    lines = [
+        f"OpenSim files of the run {run.name!r}, written by sitstand.",
+        "",
+        "Files",
+        *files,
+        "",
+        "In the OpenSim GUI (4.x)",
+        f"  1. File > Open Model...         choose {MODEL}",
+        f"  2. File > Load Motion...        choose {MOTION}, and play it",
+        f"  3. Tools > Inverse Dynamics...  Load... (the settings): choose {ID_SETUP},",
+        f"     then Run.  The tool writes {ID_OUTPUT} (the generalised forces)",
+        "     in this folder; Tools > Plot... shows them against time.",
+        para(f"Keep the time range {t0:g} to {t1:g} s: over the padding the tool sees a "
+             "made-up motion and reports torques that are not the prediction's."),
+        "",
+        "Or from Python, in this folder:",
+        "  import opensim",
+        f'  opensim.InverseDynamicsTool("{ID_SETUP}").run()',
+        "",
+        f"What to expect in {ID_OUTPUT}, at trajectory.csv's times",
+        *expect,
+        para("The torques are both legs combined (one sagittal model for the two legs).  "
+             "Each acts about the z axis its coordinate turns about (x forward, y up, z to "
+             "the subject's right) and is positive where it would increase the coordinate.  "
+             "What differs (well under 1 N.m) is OpenSim differentiating splines through "
+             "the samples."),
+        para("The foot is welded to the ground, as sitstand's feet rest on the floor: the "
+             "feet's reaction goes into the weld and changes no joint's moment, so the "
+             "ankle's is the moment the feet exert on the shank, as in sitstand."),
+        "",
+    ]
+    return "\n".join(lines)
 
 __all__ = [
     "GRF",
+    "ID_OUTPUT",
+    "ID_SETUP",
     "LOADS",
     "MAX_STEP_S",
     "MODEL",
     "MOTION",
     "PAD_S",
+    "README",
     "coordinates",
+    "id_setup_xml",
+    "joint_ranges",
     "motion_samples",
     "motion_window",
+    "readme_text",
+    "run_feet",
     "write_opensim_files",
 ]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from sitstand.body.human import human_chain, three_link_body
+from sitstand.dynamics.ground import Feet
 from sitstand.report import RunResult
 from sitstand.report.run import split_device_chain
 from sitstand.scenarios.model import closed_chain
@@ -49,4 +50,7 @@ def run_result(prediction: Prediction, name: str | None = None) -> RunResult:
         chain=chain,
         device_spec=spec,
         scenario_text=sc.source_text,
+        feet=Feet(body.feet_mass_kg, body.foot.com_x_m, body.foot.ankle_height_m,
+                  body.foot.heel_m, body.foot.toe_m),
+        joint_limits=(sc.limits.q_min, sc.limits.q_max),
     )

@@ -18,6 +18,9 @@ The contract with the prediction (the lead's ``predict``/``compare``/``design``)
   and in front of the ankle).
 * ``chain``: the human's :class:`~sitstand.mechanism.chain.Chain` (``human_chain``), and
   optionally the device as a :class:`~sitstand.io.osim_model.DeviceSpec`.
+* ``feet`` and ``joint_limits`` (optional, for ``model.osim``): the feet under the ankle
+  (:class:`~sitstand.dynamics.ground.Feet`) and the scenario's ``(q_min, q_max)`` of the
+  human joints, rad.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from sitstand.dynamics.ground import Feet
 from sitstand.errors import InputError
 from sitstand.io.osim_model import DeviceSpec, device_closure
 from sitstand.mechanism.chain import Chain, EndFrame, JointType
@@ -65,6 +69,11 @@ class RunResult:
         device_spec: the device for ``model.osim`` (its ground point is where the tip's
             reaction is applied), or None for an unaided run.
         scenario_text: the scenario as the person wrote it (TOML), shown in the report.
+        feet: the feet under the ankle (mass, centre of mass, the ankle's height above
+            the floor), for ``model.osim``'s foot and where ``grf.mot`` applies the
+            feet's reaction; None: massless feet with the ankle on the floor.
+        joint_limits: ``(q_min, q_max)``, each shape (3,), rad: the human joints'
+            ranges in ``model.osim``; None: ±2π.
     """
 
     name: str
@@ -74,6 +83,8 @@ class RunResult:
     chain: Chain
     device_spec: DeviceSpec | None = None
     scenario_text: str = ""
+    feet: Feet | None = None
+    joint_limits: tuple[Any, Any] | None = None
 
 
 def q_key(joint: str) -> str:
