@@ -26,6 +26,7 @@ from random_chains import random_chain
 
 from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.dynamics.compiled import InverseDynamics
+from sitstand.dynamics.ground import Feet
 from sitstand.dynamics.newton_euler import PointForce, rnea
 from sitstand.errors import InputError
 from sitstand.io.opensim_check import WORKER, opensim_available, opensim_check
@@ -256,6 +257,29 @@ def test_xml_names_bodies_joints_and_coordinates(human, device):
     shoulder = [j for j in model.iter("PinJoint") if j.get("name") == "shoulder_joint"][0]
     offset = shoulder.find("frames/PhysicalOffsetFrame/translation").text.split()
     assert float(offset[0]) == human.end.a
+
+
+def test_the_foot_is_welded_under_the_ankle_and_ranges_are_written(human):
+    feet = Feet(mass_kg=2.1, com_x_m=0.06, ankle_height_m=0.07, heel_m=0.05, toe_m=0.2)
+    limits = [(0.5, 2.1), (-0.1, 2.6), (-2.6, 0.5)]
+    root = ET.fromstring(osim_model_xml(human, default_q=SEATED, feet=feet, ranges=limits))
+    model = root.find("Model")
+    assert [b.get("name") for b in model.iter("Body")] == ["foot", "shank", "thigh", "hat"]
+    foot = next(model.iter("Body"))
+    assert foot.findtext("mass") == "2.1"
+    assert foot.findtext("mass_center").split()[0] == "0.06"
+    weld = model.find("JointSet/objects/WeldJoint")
+    assert weld.get("name") == "foot_weld"
+    sockets = [f.findtext("socket_parent") for f in weld.iter("PhysicalOffsetFrame")]
+    assert sockets == ["/ground", "/bodyset/foot"]
+    ankle = model.find("JointSet/objects/PinJoint[@name='ankle_joint']")
+    assert ankle.find("frames/PhysicalOffsetFrame").findtext("socket_parent") == "/bodyset/foot"
+    ranges = [[float(x) for x in c.findtext("range").split()] for c in model.iter("Coordinate")]
+    assert ranges == [list(r) for r in limits]
+    with pytest.raises(InputError, match="ranges.knee"):
+        osim_model_xml(human, ranges=[None, (1.0, 1.0)])
+    with pytest.raises(InputError, match="feet.mass_kg"):
+        osim_model_xml(human, feet=Feet(mass_kg=-1.0))
 
 
 def test_bad_input_is_refused(human, device):
