@@ -21,9 +21,9 @@ OpenSim GUI and OpenSim's inverse dynamics can be compared with ours:
   matter for a body at rest, it is put halfway down to the floor) and no rotational
   inertia (it never turns).  The feet's ground reaction is applied to that body (see
   :mod:`sitstand.report.opensim_export`); being inboard of the ankle it does not enter the
-  ankle's moment, which is then the moment the feet exert on the shank, as sitstand's;
-  the weld carries the difference between the reaction and what the feet pass on, which
-  is zero when the reaction is right (what OpenSim reports as the weld's body forces);
+  ankle's moment, which is then the moment the feet exert on the shank, as sitstand's.
+  The weld carries the reaction; with a planar joint in its place the foot's residuals
+  vanish when the reaction is right (``tests/test_opensim_roundtrip.py``);
 * each coordinate's ``range`` is the given ``ranges`` (the scenario's joint limits), else
   ±2π rad (±2 m for a slider), widened to hold the default value.
 
@@ -82,8 +82,7 @@ OSIM_VERSION = "40000"
 SHOULDER = "shoulder"
 DEVICE = "device"
 FOOT = "foot"
-"""The feet's body (welded to the ground at the ankle) and the name of its weld is
-``foot_weld``."""
+"""The feet's body, welded to the ground at the ankle by the joint ``FOOT_WELD``."""
 FOOT_WELD = "foot_weld"
 
 

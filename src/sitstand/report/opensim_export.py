@@ -42,16 +42,18 @@
 What OpenSim's inverse dynamics then gives, with ``external_loads.xml``: every joint as
 sitstand's (the ankle's moment is the feet's on the shank: the feet's reaction acts on the
 foot, inboard of the ankle), and the device's force; the shoulder's moment 0 (the tip's
-reaction is what frees it).  The feet's reaction does not enter any of them: the weld carries it.
-Freed from the ground (a planar joint instead of the weld), the foot's three residual
-forces vanish when the reaction, its point on the floor and the feet's weight balance what
-the ankle passes down, which ``tests/test_report_opensim.py`` checks.
+reaction is what frees it).  The feet's reaction enters none of them: the weld carries
+it.  Freed from the ground (a planar joint instead of the weld), the foot's three
+residual forces vanish when the reaction, its point on the floor and the feet's weight
+balance what the ankle passes down, which ``tests/test_opensim_roundtrip.py`` checks.
 """
 
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
+from xml.sax.saxutils import escape
 
 import numpy as np
 from scipy.interpolate import BPoly
@@ -306,8 +308,6 @@ def id_setup_xml(name: str, window: tuple[float, float], loads: bool = True) -> 
         window: ``(t0, t1)`` s, the run's own time range (not the pads of ``motion.mot``).
         loads: name ``external_loads.xml`` (else the open chain's torques).
     """
-    from xml.sax.saxutils import escape
-
     t0, t1 = window
     external = LOADS if loads else "Unassigned"
     return (
@@ -333,8 +333,6 @@ def id_setup_xml(name: str, window: tuple[float, float], loads: bool = True) -> 
 def readme_text(run: RunResult, window: tuple[float, float], names: tuple[str, ...],
                 loads: bool = True) -> str:
     """``README.txt``: what the OpenSim files are, how to run them in the GUI, what to expect."""
-    import textwrap
-
     t0, t1 = window
     device = run.device_spec is not None
 
