@@ -1,7 +1,10 @@
 """The OpenSim round trip of real predictions: a results folder run through OpenSim.
 
-For the unaided and the aided-spring preset (one start each), the results folder is
-written as ``sitstand predict`` writes it; then OpenSim's InverseDynamicsTool runs from
+For the unaided and the aided-spring preset (one start each), a run folder's tables and
+OpenSim files are written as ``sitstand predict`` writes them (``report.folder`` calls the
+same two functions; the figures are left out, they cost the most and OpenSim reads none of
+them; ``tests/test_report_folder.py`` checks the full folder's files); then OpenSim's
+InverseDynamicsTool runs from
 the folder's own ``id_setup.xml`` (in a subprocess, as the GUI runs it: model, motion,
 external loads, time range and filter all from that file) and every coordinate of the
 model is matched against ``trajectory.csv``: within 1e-2 N·m (N for the device's slide)
@@ -29,10 +32,9 @@ import numpy as np
 import pytest
 
 from sitstand.io.opensim_check import opensim_available, opensim_check
-from sitstand.report import write_results
-from sitstand.report.opensim_export import ID_SETUP, README
+from sitstand.report.opensim_export import ID_SETUP, README, write_opensim_files
 from sitstand.report.prediction import run_result
-from sitstand.report.tables import read_trajectory_csv
+from sitstand.report.tables import read_trajectory_csv, write_trajectory_csv
 from sitstand.scenarios.predict import predict
 from sitstand.scenarios.scenario import load_scenario
 
@@ -56,8 +58,10 @@ def folders(tmp_path_factory) -> dict[str, tuple[Path, object]]:
         scenario = load_scenario(name)
         prediction = predict(scenario, starts=1)
         assert prediction.summary["solver"]["status"] == "solved", name
-        folder = tmp_path_factory.mktemp("roundtrip") / name
-        write_results(folder, run_result(prediction), frames=2, snapshots=2)
+        folder = tmp_path_factory.mktemp(name)
+        run = run_result(prediction)
+        write_trajectory_csv(folder / "trajectory.csv", run.trajectory)
+        write_opensim_files(folder, run)
         out[name] = (folder, scenario)
     return out
 
