@@ -291,6 +291,8 @@ def sqp(
             return SQPOutcome(False, "line search failed", x, dual[:n], dual[n:], f, g,
                               iteration, qp_iterations)
         alpha, x = step
+        if trace is not None:
+            trace.append(("step", alpha, penalty))
         dual = dual + alpha * (new_dual - dual)
         try:
             f, grad, g, J = ev.first_order(x)
