@@ -97,3 +97,24 @@ def test_subject_file(tmp_path: Path) -> None:
     path.write_text("[subject]\nmass_kg = 82.0\n[subject.segments.arm]\nlength_m = 0.3\n")
     with pytest.raises(InputError, match="subject.segments.arm: unknown segment"):
         load_subject_file(path)
+
+
+def test_a_folder_named_like_a_preset_does_not_hide_it(tmp_path, monkeypatch):
+    """`sitstand predict --out unaided` writes a folder ./unaided; a later aided run in the
+    same place loads the preset (and its unaided twin) all the same."""
+    from sitstand.errors import InputError
+    from sitstand.scenarios.predict import unaided_twin
+    from sitstand.scenarios.scenario import load_scenario
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "unaided").mkdir()
+    (tmp_path / "aided-spring").mkdir()
+    assert load_scenario("unaided").name == "unaided"
+    assert unaided_twin(load_scenario("aided-spring")).model == "human"
+    (tmp_path / "mine").mkdir()
+    with pytest.raises(InputError, match="mine: is a folder, not a scenario file$"):
+        load_scenario("mine")
+    preset = (resources.files("sitstand") / "scenarios" / "presets" / "unaided.toml").read_text()
+    (tmp_path / "aided").write_text(preset.replace('name = "unaided"', 'name = "mine"'))
+    assert 'name = "unaided"' in preset
+    assert load_scenario("aided").name == "mine"  # a file of that name wins

@@ -36,7 +36,7 @@ from sitstand.scenarios.model import (
     scenario_model,
     structure_key,
 )
-from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, load_scenario
+from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, load_preset
 from sitstand.scenarios.validity import Check, audit, dense_times, verdict
 
 GRAVITY = 9.81
@@ -417,7 +417,7 @@ def unaided_twin(aided: Scenario) -> Scenario:
     joint limits, discretisation, starts and seed, so that a comparison differs by the
     device alone and the twin's motion is a valid start for the aided problem."""
     return replace(
-        load_scenario("unaided"),
+        load_preset("unaided"),
         name="unaided",
         subject=aided.subject,
         boundary=aided.boundary,

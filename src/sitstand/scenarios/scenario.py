@@ -204,20 +204,46 @@ def preset_names() -> list[str]:
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A scenario from a file, or a preset by name."""
+    """A scenario from a file, or a preset by name.
+
+    A file wins over a preset of the same name; anything else of that name (a results
+    folder called ``unaided``, say, written by ``sitstand predict --out unaided``) does
+    not hide the preset.
+    """
     if not str(name_or_path).strip():
         raise InputError("--scenario: give a preset name or a scenario file, got ''")
     path = Path(name_or_path)
-    if not path.exists():
-        preset = resources.files("sitstand") / "scenarios" / "presets" / f"{name_or_path}.toml"
-        if not preset.is_file():
-            raise InputError(
-                f"--scenario: {name_or_path!r} is neither a file nor a preset "
-                f"(presets: {', '.join(preset_names())})"
-            )
-        path = Path(str(preset))
-    data, text = inputs.read_toml(path)
-    return replace(parse_scenario(data, source=path.name, default_name=path.stem), source_text=text)
+    if path.is_file():
+        data, text = inputs.read_toml(path)
+        return replace(parse_scenario(data, source=path.name, default_name=path.stem),
+                       source_text=text)
+    if _preset_path(str(name_or_path)) is not None:
+        return load_preset(str(name_or_path))
+    if path.exists():
+        raise InputError(f"--scenario: {name_or_path}: is a folder, not a scenario file")
+    raise InputError(
+        f"--scenario: {name_or_path!r} is neither a file nor a preset "
+        f"(presets: {', '.join(preset_names())})"
+    )
+
+
+def load_preset(name: str) -> Scenario:
+    """A preset by name, never a file of the working directory (for the library's own
+    use, e.g. the unaided twin)."""
+    preset = _preset_path(name)
+    if preset is None:
+        raise InputError(f"--scenario: {name!r} is not a preset (presets: "
+                         f"{', '.join(preset_names())})")
+    data, text = inputs.read_toml(preset)
+    return replace(parse_scenario(data, source=preset.name, default_name=preset.stem),
+                   source_text=text)
+
+
+def _preset_path(name: str) -> Path | None:
+    if "/" in name or "\\" in name:
+        return None
+    preset = resources.files("sitstand") / "scenarios" / "presets" / f"{name}.toml"
+    return Path(str(preset)) if preset.is_file() else None
 
 
 def load_subject_file(path: str | Path) -> Subject:
