@@ -38,13 +38,13 @@ import time
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 
-from sitstand.batch.cases import Case, case_id, expand
+from sitstand.batch.cases import Case, expand
 from sitstand.batch.spec import SweepSpec
 from sitstand.batch.store import Journal, write_table
 from sitstand.errors import InputError
@@ -99,25 +99,11 @@ class SweepReport:
 
 
 def structure_key(scenario: Scenario) -> Any:
-    """A hashable key: scenarios with equal keys re-solve one built problem.
+    """A hashable key: scenarios with equal keys re-solve one built problem
+    (:func:`sitstand.scenarios.model.structure_key`)."""
+    from sitstand.scenarios.model import structure_key as key
 
-    Uses the prediction's own ``structure_key`` (:mod:`sitstand.scenarios.predict` or
-    :mod:`~sitstand.scenarios.model`) when there is one; otherwise a conservative key
-    (everything but the subject's mass, height and sex, the boundary values, the
-    multistart count and seed), so that a case is never solved by a problem built for a
-    different structure.
-    """
-    from sitstand.scenarios import model as model_module
-
-    lead = getattr(predict_module, "structure_key", None) or getattr(
-        model_module, "structure_key", None
-    )
-    if lead is not None:
-        return ("predict", lead(scenario))
-    b = scenario.boundary
-    zeros = type(b)(b.q_start * 0, b.q_end * 0, b.qd_start * 0, b.qd_end * 0)
-    subject = replace(scenario.subject, mass_kg=70.0, height_m=1.75, sex="male")
-    return ("own", case_id(replace(scenario, subject=subject, boundary=zeros, starts=1, seed=0)))
+    return ("predict", key(scenario))
 
 
 _LOCAL = threading.local()

@@ -96,12 +96,6 @@ def end_point(chain: Chain, q: Any) -> Any:
     return forward_kinematics(chain, q)[-1].p
 
 
-def link_point(chain: Chain, q: Any, link: int | str, local: Any) -> Any:
-    """Ground coordinates (3, 1) of a point fixed in a link, given in that link's frame."""
-    i = link if isinstance(link, int) else chain.index(link)
-    return forward_kinematics(chain, q)[i].point(local)
-
-
 def centre_of_mass(chain: Chain, q: Any, links: Sequence[int | str] | None = None) -> Any:
     """Centre of mass (3, 1) of the whole chain, or of a set of its links, m."""
     frames = forward_kinematics(chain, q)
@@ -113,11 +107,6 @@ def centre_of_mass(chain: Chain, q: Any, links: Sequence[int | str] | None = Non
         mass = mass + link.mass
         moment = moment + link.mass * frames[i].point(link.com)
     return moment / mass
-
-
-def point_velocity(position: Any, q: Any, qd: Any) -> Any:
-    """ṗ = J(q) q̇ for any position expression built from ``q`` (symbolic q only)."""
-    return ca.jtimes(position, q, qd)
 
 
 def point_acceleration(position: Any, q: Any, qd: Any, qdd: Any) -> Any:

@@ -39,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from sitstand.errors import InputError
-from sitstand.mechanism.chain import Chain, parameter_vector, symbolic_copy, with_parameters
+from sitstand.mechanism.chain import Chain, parameter_vector, with_parameters
 from sitstand.mechanism.kinematics import forward_kinematics
 
 LOOP_PARAMETERS = 6
@@ -220,14 +220,6 @@ def closure(closed: ClosedChain, q: Any) -> Any:
 def closure_jacobian(closed: ClosedChain, q: Any) -> Any:
     """J_ηq = ∂η/∂q, shape (m, n); ``q`` must be a CasADi symbol."""
     return ca.jacobian(closure(closed, q), q)
-
-
-def split_jacobians(closed: ClosedChain, q: Any, independent: Sequence[str]) -> tuple[Any, Any]:
-    """``(J_ηθ, J_ηφ)`` for the split with ``independent`` joints θ (the rest φ)."""
-    J = closure_jacobian(closed, q)
-    ind = closed.indices(independent)
-    dep = closed.indices(closed.complement(independent))
-    return J[:, ind], J[:, dep]
 
 
 def small_solve(A: Any, B: Any) -> Any:
@@ -553,40 +545,6 @@ def closed_chain_from_tables(chain: Chain, extra: Mapping[str, Any], source: str
     return closed
 
 
-def closed_chain_tables(closed: ClosedChain) -> str:
-    """TOML text of the ``[[loops]]`` and ``[actuation]`` tables (inverse of the parser)."""
-
-    def vec(v: Any) -> str:
-        return "[" + ", ".join(repr(float(x)) for x in np.asarray(v, dtype=float)) + "]"
-
-    lines: list[str] = []
-    for i, loop in enumerate(closed.loops):
-        lines += ["[[loops]]", f'name = "{loop.name}"', f'link = "{loop.link}"',
-                  f"point = {vec(loop.point)}"]
-        if loop.other is None:
-            lines.append(f"ground = {vec(loop.ground)}")
-        else:
-            lines += [f'other = "{loop.other}"', f"other_point = {vec(loop.ground)}"]
-        lines.append("axes = [" + ", ".join(str(a) for a in loop.axes) + "]")
-        if i == 0:
-            if closed.closed_form:
-                lines.append(f'closed_form = "{closed.closed_form}"')
-            lines.append(f"branch = {closed.branch}")
-            if closed.independent is not None:
-                names = ", ".join(f'"{j}"' for j in closed.independent)
-                lines.append(f"independent = [{names}]")
-            if closed.limits:
-                lines.append("[loops.limits]")
-                lines += [f"{k} = [{lo!r}, {hi!r}]" for k, (lo, hi) in closed.limits.items()]
-            if closed.space_fixed_offsets:
-                lines.append("[loops.space_fixed_offsets]")
-                lines += [f"{k} = {v!r}" for k, v in closed.space_fixed_offsets.items()]
-        lines.append("")
-    lines += ["[actuation]", "active = [" + ", ".join(f'"{j}"' for j in closed.active) + "]",
-              f"redundant = {'true' if closed.redundant else 'false'}", ""]
-    return "\n".join(lines)
-
-
 def _num(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise InputError(f"{where}: must be a finite number, got {value!r}")
@@ -613,6 +571,3 @@ def format_pose(closed: ClosedChain, q: Any, names: Sequence[str] | None = None)
     return ", ".join(parts)
 
 
-def symbolic_chain(closed: ClosedChain) -> tuple[Chain, Any]:
-    """Convenience: ``symbolic_copy`` of the open chain alone."""
-    return symbolic_copy(closed.chain)

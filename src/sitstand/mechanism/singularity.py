@@ -216,6 +216,3 @@ def human_device_type2_det(shoulder_xy: Any, tip_xy: Any, ankle_xy: Any = (0.0, 
     return float(a[0] * s[1] - a[1] * s[0])
 
 
-def space_fixed_type2_det(shank_length: float, device_length: float, q1: float, q4: float) -> float:
-    """det ∂η/∂(q1, q4) in space-fixed angles = l1 · d5 · sin(q4 − q1) (eq 4.4, k = −l1 d5)."""
-    return float(shank_length * device_length * np.sin(q4 - q1))

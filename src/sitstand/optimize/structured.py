@@ -110,10 +110,6 @@ def local_sample_functions(
     return SampleFunctions(value, gradient, jacobian, hessian, ul.numel(), first, bvals)
 
 
-def _column(a: np.ndarray) -> ca.DM:
-    return ca.DM(np.asarray(a, dtype=float).reshape(-1, 1))
-
-
 @dataclass(frozen=True)
 class Assembly:
     """Where the local variables go, and the scatter matrices.
