@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sitstand.api import comparison_scenarios
 from sitstand.body.human import Subject
-from sitstand.cli.predict import comparison_pair
 from sitstand.scenarios.predict import comparison, prepare
 from sitstand.scenarios.scenario import load_scenario
 
@@ -264,7 +264,7 @@ def section_3() -> None:
     print("| run | status | ankle use % | knee use % | hip use % | ankle / knee / hip peak N·m "
           "| effort | design | CoP x m | against the unaided rise of the same strength |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    u_sc, a_sc = comparison_pair("spring", None)
+    u_sc, a_sc = comparison_scenarios("aided-spring")
     u = prepare(u_sc).predict(processes=1)
     device_row("unaided, capacity off (preset starts)", u)
     a = prepare(a_sc).predict(processes=1, start_from=u)
@@ -285,7 +285,7 @@ def section_3() -> None:
         if ak.best.success:
             weak_a.append(ak)
     print()
-    u, a = comparison_pair("study", None)
+    u, a = comparison_scenarios("aided")
     up = prepare(u).predict(processes=1)
     ap = prepare(a).predict(processes=1, start_from=up)
     print("study's aided model (Table 4.2, T = 5 s, ankle passive; capacity off):")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from sitstand.cli.predict import comparison_pair
+from sitstand.api import comparison_scenarios
 from sitstand.scenarios.predict import comparison, prepare
 from sitstand.scenarios.scenario import load_scenario
 
@@ -63,11 +63,11 @@ def main() -> None:
         "| effort change, ankle+knee+hip | effort over the aided run's effort joints |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    u, a = comparison_pair("study", None)
+    u, a = comparison_scenarios("aided")
     run("study's aided model (push ≤ 400 N, Table 4.2, T = 5 s, ankle passive)", u, a)
     literal = replace(a, name="aided-free", device=replace(a.device, force="free"))
     run("the same, taken literally (device force free)", u, literal)
-    u, a = comparison_pair("spring", None)
+    u, a = comparison_scenarios("aided-spring")
     run("spring co-designed with the motion (Table 3.2, T = 2 s, ankle actuated)", u, a)
     for x in (0.25, 0.40):
         fixed = replace(

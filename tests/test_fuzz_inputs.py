@@ -561,8 +561,9 @@ def guarded(monkeypatch: pytest.MonkeyPatch) -> None:
     import sitstand.cli.predict
     import sitstand.measured.segment
     import sitstand.measured.validate
+    import sitstand.scenarios.predict
 
-    monkeypatch.setattr(sitstand.cli.predict.Reporter, "solve", _sentinel)
+    monkeypatch.setattr(sitstand.scenarios.predict, "solve", _sentinel)
     monkeypatch.setattr(sitstand.batch.run, "run_sweep", _sentinel)
     monkeypatch.setattr(sitstand.measured.segment, "segment_recording", _sentinel)
     monkeypatch.setattr(sitstand.measured.validate, "segment_recording", _sentinel)

@@ -8,6 +8,7 @@ from typing import Any
 
 import click
 
+from sitstand.api import solver_log
 from sitstand.cli import cli
 from sitstand.cli.output import claim_out
 from sitstand.cli.predict import (
@@ -15,7 +16,6 @@ from sitstand.cli.predict import (
     Reporter,
     finish,
     print_verdict,
-    solver_log,
     spring_scenario_option,
     subject_options,
 )

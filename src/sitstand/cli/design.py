@@ -4,32 +4,24 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import replace
 from typing import Any
 
 import click
 
+from sitstand import api
+from sitstand.api import MAX_STRENGTHS, MAX_SWEEP_POINTS, option_name
 from sitstand.cli import cli
 from sitstand.cli.output import claim_out
 from sitstand.cli.predict import (
     Common,
     Reporter,
-    comparison_pair,
     finish,
     print_verdict,
-    solver_log,
     spring_scenario_option,
     subject_options,
 )
 from sitstand.errors import InputError
 from sitstand.scenarios.scenario import HUMAN_JOINTS as JOINTS
-from sitstand.scenarios.scenario import check_goal, check_scenario
-
-MAX_SWEEP_POINTS = 50
-"""Values of --ground-points and of --stiffness-factors, each."""
-DEFAULT_GROUND_POINTS = "0.15,0.25,0.35,0.45"
-MAX_STRENGTHS = 50
-"""Strengths of --strength-sweep."""
 
 
 def number_list(text: str, option: str, positive: bool = False) -> list[float]:
@@ -120,67 +112,27 @@ def design(
       sitstand design --goal within-capacity --strength knee=0.5 --out out/weak-knee
       sitstand design --goal within-capacity --strength-sweep knee=0.2:1.0:9 --out out/sweep
     """
-    chosen_goal = check_goal(goal, "--goal") if goal is not None else None
     sweep = parse_strength_sweep(strength_sweep) if strength_sweep is not None else None
     factors = number_list(stiffness_factors, "--stiffness-factors", positive=True)
-    unaided, aided = comparison_pair("spring", scenario_file)
-    chosen_goal = chosen_goal or aided.design_goal
-    if ground_points is None:
-        ground_points = DEFAULT_GROUND_POINTS if chosen_goal == "min-effort" else ""
-    grounds = [] if ground_points.strip() == "" else number_list(ground_points, "--ground-points")
-    if aided.device is None or aided.device.force != "spring":
-        raise InputError(f"--scenario: {aided.name}: design needs a device with force = 'spring'")
+    grounds = None
+    if ground_points is not None:
+        grounds = [] if ground_points.strip() == "" else number_list(ground_points,
+                                                                     "--ground-points")
     o = Common(**options)
-    checked = o.subject_of(aided)
-    assert checked.device is not None
-    for x in grounds:  # each sweep point must be reachable from both poses
-        device = replace(checked.device, ground_x_m=x, ground_x_range_m=None)
-        check_scenario(replace(checked, device=device), f"--ground-points: {x:g}")
-    from sitstand.report import write_results  # heavy: only once the input is good
-    from sitstand.report.prediction import run_result
-    from sitstand.report.run import json_ready
-    from sitstand.scenarios.design import design_study, sweep_csv
-    from sitstand.scenarios.predict import comparison
-
+    given = api.design_inputs(scenario_file or "aided-spring", goal, **o.subject(),
+                              ground_points=grounds, stiffness_factors=factors,
+                              strength_sweep=sweep, names=option_name)
     out = claim_out(o.out_dir, o.overwrite)
     reporter = Reporter(o.quiet or o.as_json)
-    without, with_device = reporter.solve_pair(unaided, aided, o)
-    study = design_study(
-        without,
-        with_device,
-        chosen_goal,
-        grounds,
-        factors,
-        strength_sweep=sweep,
-        starts=o.starts,
-        progress=reporter.step,
-    )
+    result = api.design(given.aided, given.goal, ground_points=given.ground_points_m,
+                        stiffness_factors=given.stiffness_factors,
+                        strength_sweep=given.strength_sweep, starts=o.starts,
+                        progress=reporter)
+    result.write(out, overwrite=o.overwrite, frames=o.frames, progress=reporter.step)
+    study = result.study
     chosen = study.goal.prediction
-    record = json_ready({**study.record(), "comparison": comparison(without, chosen)})
-    summary = {**chosen.summary, "design_goal": chosen_goal, "design_verdict": study.verdict()}
-    if study.device is not None:
-        summary["design_spring"] = record["design"]["spring"]
-        summary["design_tip"] = record["design"]["tip"]
-    runs = {"unaided": run_result(without, "unaided"), "aided": run_result(chosen, "aided")}
-    extra = {"design.json": json.dumps(record, indent=2)}
-    if study.device is not None and study.device.sweep:
-        extra["design_sweep.csv"] = sweep_csv(study.device.sweep)
-    if study.feasibility is not None:
-        extra["feasibility.json"] = json.dumps(json_ready(study.feasibility.as_json()), indent=2)
-    predictions = [without, chosen]
-    write_results(
-        out,
-        runs,
-        overwrite=o.overwrite,
-        comparison=record["comparison"],
-        frames=o.frames,
-        solver_log=solver_log([without, with_device, *([chosen] if chosen is not with_device
-                                                      else [])]),
-        progress=reporter.step,
-        summary=summary,
-        extra_files=extra,
-        design=record,
-    )
+    record = result.record
+    predictions = [study.unaided, chosen]
     if not o.as_json:
         print_verdict(predictions, o.quiet)
     if not (o.quiet or o.as_json):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -20,19 +21,14 @@ from typing import TYPE_CHECKING, Any
 import click
 from rich.console import Console
 
-from sitstand.body.human import Subject
+from sitstand import api
+from sitstand.api import option_name
 from sitstand.cli import cli
 from sitstand.cli.output import claim_out
 from sitstand.errors import InputError
 from sitstand.io import interrupt
-from sitstand.io.inputs import HEIGHT_RANGE_M, MASS_RANGE_KG, MAX_FRAMES, MAX_STARTS, within
-from sitstand.scenarios.scenario import (
-    Scenario,
-    check_scenario,
-    checked_subject,
-    load_scenario,
-    load_subject_file,
-)
+from sitstand.io.inputs import MAX_FRAMES, MAX_STARTS, within
+from sitstand.scenarios.scenario import Scenario
 
 if TYPE_CHECKING:
     from sitstand.scenarios.predict import Prediction
@@ -119,9 +115,16 @@ class Common:
     quiet: bool
     as_json: bool
 
+    def subject(self) -> dict[str, Any]:
+        """The subject options as :func:`sitstand.api.with_subject`'s arguments."""
+        return {"subject": self.subject_file, "mass": self.mass, "height": self.height,
+                "sex": self.sex, "age": self.age,
+                "strength": strength_factors(self.strength) or None}
+
     def subject_of(self, scenario: Scenario) -> Scenario:
-        return with_subject(scenario, self.subject_file, self.mass, self.height, self.sex,
-                            self.age, self.strength)
+        """The scenario with ``--subject`` and then ``--mass/--height/--sex/--age/
+        --strength`` applied (:func:`sitstand.api.with_subject`)."""
+        return api.with_subject(scenario, **self.subject(), names=option_name)
 
 
 def strength_factors(items: tuple[str, ...]) -> dict[str, float]:
@@ -141,46 +144,10 @@ def strength_factors(items: tuple[str, ...]) -> dict[str, float]:
     return out
 
 
-def with_subject(
-    scenario: Scenario,
-    subject_file: str | None,
-    mass: float | None,
-    height: float | None,
-    sex: str | None,
-    age: float | None = None,
-    strength: tuple[str, ...] = (),
-) -> Scenario:
-    """The scenario with ``--subject`` and then ``--mass/--height/--sex/--age/--strength``
-    applied; a subject the scenario cannot take (a device that no longer reaches its
-    ground point, say) is refused naming the options."""
-    subject = load_subject_file(subject_file) if subject_file else scenario.subject
-    changes: dict[str, Any] = {}
-    if mass is not None:
-        changes["mass_kg"] = within(mass, *MASS_RANGE_KG, "--mass", "kg")
-    if height is not None:
-        changes["height_m"] = within(height, *HEIGHT_RANGE_M, "--height", "m")
-    if sex is not None:
-        changes["sex"] = sex
-    if age is not None:
-        changes["age_years"] = within(age, 18.0, 100.0, "--age", "years")
-    if strength:
-        changes["strength"] = {**subject.strength, **strength_factors(strength)}
-    if not (changes or subject_file):
-        return scenario
-    given = [k for k, v in (("--subject", subject_file), ("--mass", mass), ("--height", height),
-                            ("--sex", sex), ("--age", age), ("--strength", strength or None))
-             if v is not None]
-    where = "/".join(given) + ": subject"
-    if changes:
-        base = subject
-        subject = checked_subject(lambda: Subject(**{**base.__dict__, **changes}), where)
-    out = scenario.with_subject(subject)
-    check_scenario(out, "/".join(given))
-    return out
-
-
 class Reporter:
-    """Progress on the terminal (Rich), silent with ``--quiet`` or ``--json``."""
+    """Progress on the terminal (Rich), silent with ``--quiet`` or ``--json``: the
+    library's :class:`~sitstand.scenarios.predict.Progress` (a line per finished step, a
+    spinner while one runs)."""
 
     def __init__(self, quiet: bool) -> None:
         self.console = Console(stderr=True, quiet=quiet)
@@ -189,49 +156,10 @@ class Reporter:
         interrupt.check()  # a Ctrl-C the solver swallowed stops the run at its next step
         self.console.print(f"[dim]…[/dim] {text}", highlight=False)
 
-    def solve(
-        self, scenario: Scenario, starts: int | None, start_from: Prediction | None = None
-    ) -> Prediction:
-        from sitstand.scenarios.predict import prepare
+    __call__ = step
 
-        with self.console.status(f"building {scenario.name}"):
-            predictor = prepare(scenario)
-        self.step(f"{scenario.name}: built in {predictor.build_time_s:.2f} s")
-        n = scenario.starts if starts is None else starts
-        if n < 1:
-            raise InputError(f"--starts: must be >= 1, got {n}")
-        with self.console.status(f"solving {scenario.name} from {n} starts"):
-            prediction = predictor.predict(starts=n, start_from=start_from)
-        interrupt.check()  # the solver swallows a Ctrl-C as a failed start
-        s = prediction.summary["solver"]
-        self.step(
-            f"{scenario.name}: {prediction.status} ({s['successes']}/{s['starts']} starts "
-            f"solved, best in {s['iterations']} iterations, {s['wall_time_s']:.2f} s)"
-        )
-        return prediction
-
-    def solve_pair(
-        self, unaided: Scenario, aided: Scenario, options: Common
-    ) -> tuple[Prediction, Prediction]:
-        """Both rises of a comparison, for the same subject (the command's options)."""
-        subject = options.subject_of(unaided).subject
-        without = self.solve(unaided.with_subject(subject), options.starts)
-        # The unaided rise (same task) is one more start for the aided one.
-        return without, self.solve(aided.with_subject(subject), options.starts, without)
-
-
-def solver_log(predictions: list[Prediction]) -> str:
-    lines = []
-    for p in predictions:
-        lines.append(f"[{p.scenario.name}]")
-        for r in p.results:
-            start = r.extra.get("start") or ("default" if r.seed is None else str(r.seed))
-            lines.append(
-                f"  start {start}: {r.status}, {r.iterations} iterations, objective "
-                f"{r.objective:.6g}, violation {r.constraint_violation:.2g}, "
-                f"{r.solve_time_s * 1e3:.1f} ms — {r.message}"
-            )
-    return "\n".join(lines) + "\n"
+    def busy(self, text: str) -> AbstractContextManager[Any]:
+        return self.console.status(text)
 
 
 def verdict_line(predictions: list[Prediction]) -> str | None:
@@ -285,57 +213,39 @@ def finish(
     show_default=True,
     help="Preset name (unaided, aided, aided-spring) or a scenario TOML file.",
 )
+@click.option(
+    "--duration",
+    type=float,
+    default=None,
+    help="Duration of the rise, s (default: the scenario's; fixes a free duration).",
+)
 @subject_options
-def predict(scenario_name: str, **options: Any) -> None:
+def predict(scenario_name: str, duration: float | None, **options: Any) -> None:
     """Predict one rise by optimal control and write its results folder.
 
     For an aided scenario the unaided rise of the same task is solved first (one start)
-    and its motion is one more start of the aided solve, as in compare.
+    and its motion is one more start of the aided solve (``sitstand.predict`` does the
+    same).
 
     \b
     Example:
       sitstand predict --scenario unaided --mass 82 --height 1.80 --out out/unaided
     """
     o = Common(**options)
-    scenario = o.subject_of(load_scenario(scenario_name))
-    from sitstand.report import write_results
-    from sitstand.report.prediction import run_result
-    from sitstand.scenarios.predict import unaided_twin
-
+    scenario = api.checked_scenario(scenario_name, **o.subject(), duration=duration,
+                                    names=option_name)
     out = claim_out(o.out_dir, o.overwrite)
     reporter = Reporter(o.quiet or o.as_json)
-    start_from = None
-    if scenario.device is not None:  # as in compare: the unaided rise is one more start
-        start_from = reporter.solve(unaided_twin(scenario), 1)
-    prediction = reporter.solve(scenario, o.starts, start_from)
-    write_results(
-        out,
-        run_result(prediction),
-        overwrite=o.overwrite,
-        frames=o.frames,
-        solver_log=solver_log([prediction]),
-        progress=reporter.step,
-    )
+    rise = api.predict(scenario, starts=o.starts, progress=reporter)
+    rise.write(out, overwrite=o.overwrite, frames=o.frames, progress=reporter.step)
+    prediction = rise.prediction
     if not o.as_json:
         print_verdict([prediction], o.quiet)
     finish(out, prediction.summary, [prediction], o.quiet, o.as_json)
 
 
-def comparison_pair(device: str, scenario_file: str | None) -> tuple[Scenario, Scenario]:
-    """(unaided, aided) scenarios that differ by the device alone; a scenario file
-    without the device is refused (there would be nothing to compare)."""
-    from sitstand.scenarios.predict import unaided_twin
-
-    if device == "spring":
-        aided = load_scenario(scenario_file or "aided-spring")
-    else:
-        aided = load_scenario(scenario_file or "aided")
-    if aided.device is None:
-        raise InputError(
-            f"--scenario: {scenario_file}: has no device (model = 'human'); "
-            "compare and design need an aided scenario (model = 'human-device')"
-        )
-    return unaided_twin(aided), aided
+DEVICE_PRESETS = {"spring": "aided-spring", "study": "aided"}
+"""``--device``: the preset compared when no ``--scenario`` is given."""
 
 
 @cli.command()
@@ -366,34 +276,18 @@ def compare(device: str, scenario_file: str | None, **options: Any) -> None:
       sitstand compare --device study --out out/compare-study
     """
     o = Common(**options)
-    unaided, aided = comparison_pair(device, scenario_file)
-    o.subject_of(aided)  # the subject options, checked against the aided scenario
-    from sitstand.report import write_results
-    from sitstand.report.prediction import run_result
-    from sitstand.report.run import json_ready
-    from sitstand.scenarios.predict import comparison
-
+    _, aided = api.comparison_scenarios(scenario_file or DEVICE_PRESETS[device], **o.subject(),
+                                        names=option_name)
     out = claim_out(o.out_dir, o.overwrite)
     reporter = Reporter(o.quiet or o.as_json)
-    without, with_device = reporter.solve_pair(unaided, aided, o)
-    result = comparison(without, with_device)
-    runs = {"unaided": run_result(without, "unaided"), "aided": run_result(with_device, "aided")}
-    summary = {
-        **with_device.summary,
-        "comparison": {k: v for k, v in result.items() if k not in ("unaided", "aided")},
-    }
-    write_results(
-        out,
-        runs,
-        overwrite=o.overwrite,
-        comparison=result,
-        frames=o.frames,
-        solver_log=solver_log([without, with_device]),
-        progress=reporter.step,
-        summary=summary,
-    )
+    both = api.compare(aided, starts=o.starts, progress=reporter)
+    both.write(out, overwrite=o.overwrite, frames=o.frames, progress=reporter.step)
+    without, with_device = both.unaided.prediction, both.aided.prediction
+    result = both.record
     ok = without.success and with_device.success
     if o.as_json:
+        from sitstand.report.run import json_ready
+
         click.echo(json.dumps(json_ready(result), indent=2))
         if not ok:
             sys.exit(1)

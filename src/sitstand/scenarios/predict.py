@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -426,9 +427,67 @@ def unaided_twin(aided: Scenario) -> Scenario:
     )
 
 
-def predict(scenario: Scenario, starts: int | None = None, jit: bool = True) -> Prediction:
-    """Build and solve one scenario."""
-    return prepare(scenario, jit=jit).predict(starts=starts)
+class Progress(Protocol):
+    """What a long prediction tells as it goes (the command line's progress lines).
+
+    Called with a line once a step is done (``"unaided: built in 0.52 s"``); ``busy``,
+    if the object has it, is a context manager around a step under way (a spinner).
+    """
+
+    def __call__(self, text: str) -> None: ...
+
+
+def _busy(progress: Progress | None, text: str) -> AbstractContextManager[Any]:
+    busy = getattr(progress, "busy", None)
+    return busy(text) if busy is not None else nullcontext()
+
+
+def solve(
+    scenario: Scenario,
+    starts: int | None = None,
+    start_from: Prediction | Sequence[Prediction] | None = None,
+    jit: bool = True,
+    processes: int = 2,
+    progress: Progress | None = None,
+) -> Prediction:
+    """Build ``scenario``'s problem and solve it from ``starts`` starts (default: the
+    scenario's) and the ``start_from`` motions, saying so to ``progress``."""
+    n = scenario.starts if starts is None else starts
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise InputError(f"starts: must be a whole number >= 1, got {n!r}")
+    with _busy(progress, f"building {scenario.name}"):
+        predictor = prepare(scenario, jit=jit)
+    if progress is not None:
+        progress(f"{scenario.name}: built in {predictor.build_time_s:.2f} s")
+    with _busy(progress, f"solving {scenario.name} from {n} starts"):
+        prediction = predictor.predict(starts=n, processes=processes, start_from=start_from)
+    if progress is not None:
+        s = prediction.summary["solver"]
+        progress(f"{scenario.name}: {prediction.status} ({s['successes']}/{s['starts']} starts "
+                 f"solved, best in {s['iterations']} iterations, {s['wall_time_s']:.2f} s)")
+    return prediction
+
+
+def predict(
+    scenario: Scenario,
+    starts: int | None = None,
+    jit: bool = True,
+    processes: int = 2,
+    progress: Progress | None = None,
+) -> Prediction:
+    """Build and solve one scenario, as ``sitstand predict`` and ``sitstand.predict`` do.
+
+    An aided scenario's rise also starts from the unaided rise of the same task
+    (:func:`unaided_twin`, solved from one start first): the co-design has several
+    local optima, and the seeded starts alone can miss the one next to the person's own
+    rise. One policy for the library and the command line, so that both give the same
+    answer (``tests/test_api.py``).
+    """
+    start_from = None
+    if scenario.device is not None:
+        start_from = solve(unaided_twin(scenario), 1, jit=jit, processes=processes,
+                           progress=progress)
+    return solve(scenario, starts, start_from, jit=jit, processes=processes, progress=progress)
 
 
 def _boundary(scenario: Scenario) -> BoundaryConditions:
