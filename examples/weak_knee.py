@@ -7,7 +7,7 @@ possible, then the least effort), lets him. Run it::
 
     python examples/weak_knee.py
 
-It is also a test (``tests/test_design_goals.py``).
+It is also a test (``tests/test_examples.py``).
 """
 
 from __future__ import annotations

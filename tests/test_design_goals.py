@@ -6,7 +6,6 @@ not with the NLP's own expressions.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -133,27 +132,6 @@ def test_no_joint_higher_holds_on_the_dense_grid():
     # the min-effort design does raise a joint (the ankle): the goal changed the design
     me = prepare(aided).predict(processes=1, start_from=[unaided])
     assert comparison(unaided, me)["any_joint_peak_higher_with_device"] is True
-
-
-def test_weak_knee_example_rises_with_the_device_within_strength():
-    spec = importlib.util.spec_from_file_location("weak_knee", ROOT / "examples" / "weak_knee.py")
-    assert spec and spec.loader
-    example = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
-    alone, device = example.main(quiet=True)
-    assert not alone.success  # cannot rise alone within his strength
-    assert device.met and device.prediction.status == "solved"
-    p = device.prediction
-    checks = {c.name: c for c in p.checks}
-    assert checks["joint torques within strength"].ok
-    t, q, qd, tau = _dense(prepare(device.scenario), p)
-    subject = p.scenario.subject
-    for i, j in enumerate(HUMAN_JOINTS):
-        lower, upper = torque_bounds(j, q[:, i], qd[:, i], subject)
-        assert np.all(tau[:, i] <= upper + 1e-3) and np.all(tau[:, i] >= lower - 1e-3), j
-    # the least assistance: the push is capped just above the least peak push found
-    least = device.least_push.summary["peak_device_force_N"]
-    assert 0 < least <= p.summary["peak_device_force_N"] <= least * 1.02 + 1.0 + 1e-6
 
 
 # --- can this person stand up? --------------------------------------------------------

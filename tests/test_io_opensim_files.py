@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sample_data import STS1, STS1_SHA256
 
 from sitstand.errors import InputError
 from sitstand.io.opensim_files import (
@@ -22,13 +23,8 @@ from sitstand.io.opensim_files import (
     write_storage,
 )
 
-STS1 = Path(__file__).parents[1] / ".." / "shared" / "data" / "opencap-sts" / "STS1.mot"
-STS1_SHA256 = "d3c7d2fff927c6bda0db4f96e37503ba2e05031b9dd3af291a848aeea5d5fe62"
-
 
 def sts1() -> Path:
-    if not STS1.is_file():
-        pytest.skip(f"the OpenCap recording {STS1} is not present (shared data missing)")
     return STS1
 
 

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import casadi as ca
 import numpy as np
 import pytest
+from sample_data import STS1
 from scipy.interpolate import make_smoothing_spline
 
 from sitstand.body.human import Subject, human_chain, three_link_body
@@ -24,7 +23,6 @@ from sitstand.measured.inverse import (
 from sitstand.measured.mapping import coordinates_from_three_links, map_to_three_links
 from sitstand.measured.segment import segment_recording
 
-STS1 = Path(__file__).parents[1] / ".." / "shared" / "data" / "opencap-sts" / "STS1.mot"
 SUBJECT = Subject(mass_kg=70.0, height_m=1.75)  # STS1 has no anthropometrics: assumed
 
 
@@ -36,8 +34,6 @@ def lagrange_function(chain):
 
 
 def sts1():
-    if not STS1.is_file():
-        pytest.skip(f"the OpenCap recording {STS1} is not present (shared data missing)")
     return read_storage(STS1)
 
 

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from sample_data import STS1
 
 from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.errors import InputError
@@ -20,14 +19,11 @@ from sitstand.measured.mapping import (
 )
 from sitstand.measured.segment import segment_recording
 
-STS1 = Path(__file__).parents[1] / ".." / "shared" / "data" / "opencap-sts" / "STS1.mot"
 NAMES = ["pelvis_tilt", "lumbar_extension"] + [
     f"{b}_{s}" for b in ("hip_flexion", "knee_angle", "ankle_angle") for s in ("r", "l")]
 
 
 def sts1():
-    if not STS1.is_file():
-        pytest.skip(f"the OpenCap recording {STS1} is not present (shared data missing)")
     return read_storage(STS1)
 
 

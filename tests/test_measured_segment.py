@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sample_data import STS1
 
 from sitstand.errors import InputError
 from sitstand.io.opensim_files import (
@@ -20,14 +21,11 @@ from sitstand.io.opensim_files import (
 )
 from sitstand.measured.segment import find_rises, segment_file, segment_recording
 
-STS1 = Path(__file__).parents[1] / ".." / "shared" / "data" / "opencap-sts" / "STS1.mot"
 # README: standing phases (knee_angle_r < 30°) start at about these times.
 README_STANDING_STARTS = (0.77, 2.44, 4.09, 5.61, 7.24)
 
 
 def sts1_path() -> Path:
-    if not STS1.is_file():
-        pytest.skip(f"the OpenCap recording {STS1} is not present (shared data missing)")
     return STS1
 
 

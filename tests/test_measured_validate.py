@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sample_data import STS1
 
 from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.cli import main
@@ -40,7 +41,6 @@ from sitstand.measured.validate import (
 )
 from sitstand.scenarios.scenario import HUMAN_JOINTS
 
-STS1 = Path(__file__).parents[1] / ".." / "shared" / "data" / "opencap-sts" / "STS1.mot"
 SUBJECT = Subject(mass_kg=70.0, height_m=1.75)  # STS1 holds no anthropometrics: assumed
 CURVES = [f"{j}_{k}" for k in ("angle", "rate", "torque") for j in HUMAN_JOINTS] + [
     "grf_vertical"]
@@ -49,8 +49,6 @@ FAST = 'name = "fast"\nmodel = "human"\nstarts = 2\n' \
 
 
 def need_sts1() -> Path:
-    if not STS1.is_file():
-        pytest.skip(f"the OpenCap recording {STS1} is not present (shared data missing)")
     return STS1
 
 

@@ -201,15 +201,21 @@ def comparison_scenarios(
     refused (there would be nothing to compare)."""
     from sitstand.scenarios.predict import unaided_twin
 
+    aided = with_subject(_aided(scenario, names), subject, mass=mass, height=height, sex=sex,
+                         age=age, strength=strength, names=names)
+    return unaided_twin(aided), aided
+
+
+def _aided(scenario: str | Path | Scenario, names: Names) -> Scenario:
+    """The scenario, refused (naming the file or preset given) if it has no device."""
     aided = scenario_of(scenario, names)
     if aided.device is None:
+        given = aided.name if isinstance(scenario, Scenario) else scenario
         raise InputError(
-            f"{names('scenario')}: {aided.name}: has no device (model = 'human'); "
+            f"{names('scenario')}: {given}: has no device (model = 'human'); "
             "compare and design need an aided scenario (model = 'human-device')"
         )
-    aided = with_subject(aided, subject, mass=mass, height=height, sex=sex, age=age,
-                         strength=strength, names=names)
-    return unaided_twin(aided), aided
+    return aided
 
 
 @dataclass(frozen=True)
@@ -245,7 +251,7 @@ def design_inputs(
     chosen = check_goal(goal, names("goal")) if goal is not None else None
     sweep = _strength_sweep(strength_sweep, names) if strength_sweep is not None else None
     factors = _numbers(stiffness_factors, names("stiffness_factors"), positive=True)
-    base = scenario_of(scenario, names)
+    base = _aided(scenario, names)
     if base.device is not None and base.device.force != "spring":
         raise InputError(f"{names('scenario')}: {base.name}: design needs a device with "
                          "force = 'spring'")
