@@ -1,7 +1,7 @@
 """Measured motion: reading STS1, mapping, segmentation, inverse dynamics of a recording.
 
-Uses ``../shared/data/opencap-sts/STS1.mot`` (861 samples at 100 Hz); returns no rows
-when the file is missing.
+Uses ``examples/data/STS1.mot`` (861 samples at 100 Hz); returns no rows when the file
+is missing.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-STS1 = Path(__file__).parents[1] / ".." / "shared" / "data" / "opencap-sts" / "STS1.mot"
+STS1 = Path(__file__).parents[1] / "examples" / "data" / "STS1.mot"
 
 
 def _best(f, repeats: int = 5) -> float:

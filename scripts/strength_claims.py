@@ -7,7 +7,7 @@ Run (single process, 185-203 s here)::
 
 Sections: (1) the capacity use of the unaided preset (capacity reported, not imposed)
 for young, 60- and 70-year-old men and women of the preset's 70 kg and 1.75 m, and of a
-measured rise (OpenCap STS1, if ``../shared/data/opencap-sts/STS1.mot`` is there);
+measured rise (OpenCap STS1, ``examples/data/STS1.mot``);
 (2) the lowest knee strength factor at which the unaided rise is possible within
 strength (``[limits] capacity = true``) for a young man and a 70-year-old woman;
 (3) the study's device with the capacities: the co-designed spring (aided-spring) for
@@ -30,7 +30,7 @@ from sitstand.scenarios.scenario import load_scenario
 JOINTS = ("ankle", "knee", "hip")
 SATURATED = 0.99  # "at its strength": within 1 % of it on the reported samples
 STARTS = 2  # for every capacity-on solve (an infeasible one costs 3-40 s)
-STS1 = Path(__file__).resolve().parents[2] / "shared" / "data" / "opencap-sts" / "STS1.mot"
+STS1 = Path(__file__).resolve().parents[1] / "examples" / "data" / "STS1.mot"
 # The worst-use direction of each joint, by the sign of its torque (docs/strength.md).
 DIRECTION = {
     "ankle": ("plantarflexion", "dorsiflexion"),

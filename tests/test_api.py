@@ -70,9 +70,16 @@ def test_python_and_the_command_line_give_the_same_summary(preset: str, tmp_path
     assert list(frame.columns) == list(table)
     for name, column in table.items():
         np.testing.assert_array_equal(frame[name].to_numpy(), column, err_msg=name)
+    log = (out / "solver.log").read_text()
+    # one line per start of the reported problem (with the feet's rows imposed: the
+    # default start, the relaxed problem's optima, the unaided motion)
+    assert on_disk["solver"]["starts"] == log.count("  start ") >= 1
     if preset != "unaided":  # the policy itself: the unaided twin's motion is a start
+        assert "start default: solved" in log and "start the unaided motion: solved" in log
         assert any(r.extra.get("start") == "the unaided motion"
                    for r in python.prediction.results)
+    if on_disk["solver"]["feet_contact_rows"] == "imposed":
+        assert "start the relaxed optimum 1: solved" in log
 
 
 def test_a_rise_as_a_table_a_figure_and_a_folder(rise: ss.Rise, tmp_path: Path) -> None:

@@ -18,7 +18,7 @@ def test_mass_fractions_sum_to_one(sex: str) -> None:
 
 
 def test_reference_values_of_the_reference_page() -> None:
-    """The derived absolute values quoted on ../shared/reference/de-leva-1996.md."""
+    """The derived absolute values quoted by the transcriptions of de Leva (1996)."""
     thigh, shank, trunk = row("male", "thigh"), row("male", "shank_ajc"), row("male", "trunk")
     assert thigh.mass_fraction * 73 == pytest.approx(10.337, abs=1e-3)
     assert thigh.com_fraction * thigh.length_m == pytest.approx(0.1729, abs=1e-4)

@@ -66,23 +66,6 @@ def test_predict_writes_the_agreed_summary(tmp_path: Path) -> None:
     assert again.returncode == 2 and "exists" in again.stderr
 
 
-def test_predict_of_an_aided_rise_also_starts_from_the_unaided_one(tmp_path: Path) -> None:
-    """Like compare, so that predict and compare report the same aided rise."""
-    out = tmp_path / "a"
-    result = run("predict", "--scenario", "aided-spring", "--mass", "80", "--starts", "1",
-                 "--frames", "4", "--out", str(out), "--quiet")
-    assert result.returncode == 0, result.stderr
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["subject"]["mass_kg"] == 80.0
-    log = (out / "solver.log").read_text()
-    assert "start default: solved" in log and "start the unaided motion: solved" in log
-    # one line per start of the reported problem (with the feet's rows imposed: the
-    # default start, the relaxed problem's optima, the unaided motion)
-    assert summary["solver"]["starts"] == log.count("  start ") >= 2
-    if summary["solver"]["feet_contact_rows"] == "imposed":
-        assert "start the relaxed optimum 1: solved" in log
-
-
 def test_compare_writes_comparison_and_summary(tmp_path: Path) -> None:
     out = tmp_path / "c"
     result = run("compare", "--out", str(out), "--starts", "1", "--frames", "4", "--quiet")

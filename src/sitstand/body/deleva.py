@@ -1,7 +1,8 @@
 """de Leva (1996) segment inertia parameters, Table 4 (adjusted Zatsiorsky–Seluyanov).
 
-Values read from ``../shared/reference/de-leva-1996.md`` (three public transcriptions
-that agree; copy A, Gurchiek's ``deleva.m``, for the lengths and the bottom-half rows).
+P. de Leva, "Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters",
+*Journal of Biomechanics* 29(9), 1996. Values read from three public transcriptions
+that agree (copy A, Gurchiek's ``deleva.m``, for the lengths and the bottom-half rows).
 Fractions: mass as a fraction of body mass, CoM as a fraction of the segment length from
 the *first-named* (proximal/cranial) end point, radii of gyration as fractions of the
 segment length. Lengths are those of de Leva's reference subjects, in metres, and scale

@@ -39,7 +39,7 @@ def segment(file: str, forces_file: str | None, chair: tuple[str, ...], as_json:
 
     \b
     Examples:
-      sitstand segment ../shared/data/opencap-sts/STS1.mot
+      sitstand segment examples/data/STS1.mot
       sitstand segment trial.mot --forces trial_grf.mot --json
     """
     precheck_tables(file, forces_file)

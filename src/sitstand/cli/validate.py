@@ -52,8 +52,8 @@ def validate(motion_file: str, forces_file: str | None,
 
     \b
     Example:
-      sitstand validate --motion ../shared/data/opencap-sts/STS1.mot \\
-        --mass 70 --height 1.75 --out sts1-validation
+      sitstand validate --motion examples/data/STS1.mot \\
+        --mass 78.2 --height 1.96 --out sts1-validation
     """
     from sitstand.cli.output import claim_out
     from sitstand.cli.segment import precheck_tables
