@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import subprocess
 import sys
@@ -160,3 +161,17 @@ def test_predict_duration_option_is_checked(value: str, message: str, tmp_path: 
     assert done.returncode == 2 and message in done.stderr
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
     assert not (tmp_path / "d").exists()
+
+
+def test_a_design_and_its_folder(tmp_path: Path) -> None:
+    """ss.design's summary and record are the folder's summary.json and design.json."""
+    result = ss.design(goal="min-effort", ground_points=[], starts=1)
+    assert result.goal == "min-effort" and result.aided.success
+    assert result.summary["design_goal"] == "min-effort"
+    assert result.summary["design_spring"]["stiffness_N_m"] == pytest.approx(
+        result.aided.summary["design"]["stiffness_N_m"])
+    folder = result.write(tmp_path / "design", frames=2)
+    assert json.loads((folder / "summary.json").read_text()) == result.summary
+    assert json.loads((folder / "design.json").read_text()) == result.record
+    assert result.verdict in html.unescape((folder / "report.html").read_text())
+    assert list(result.trajectory.index.get_level_values("run").unique()) == ["unaided", "aided"]

@@ -4,6 +4,7 @@ notebook ``examples/tour.ipynb`` (executed with nbclient in a fresh kernel)."""
 from __future__ import annotations
 
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -40,7 +41,7 @@ def test_unaided_rise_as_a_user_runs_it(tmp_path: Path) -> None:
     assert (tmp_path / "out" / "rise" / "report.html").is_file()
 
 
-def test_compare_device_example() -> None:
+def test_compare_device_example(tmp_path: Path) -> None:
     both = example("compare_device").main(starts=1, quiet=True)
     assert both.unaided.success and both.aided.success
     # the printed changes, recomputed from the two trajectories' own peaks
@@ -51,6 +52,10 @@ def test_compare_device_example() -> None:
             100 * (pu - pa) / pu, rel=1e-12)
     assert both.changes["knee_peak_reduction_pct"] > 0  # the device relieves the knee
     assert both.summary["runs"]["aided"]["device_force_mode"] == "spring"
+    folder = both.write(tmp_path / "cmp", frames=2)  # summary.json is .summary
+    assert json.loads((folder / "summary.json").read_text()) == both.summary
+    assert json.loads((folder / "comparison.json").read_text()) == json.loads(
+        json.dumps(both.record, default=str))
 
 
 def test_weak_knee_example_rises_with_the_device_within_strength() -> None:
