@@ -31,7 +31,8 @@ def cli(ctx: click.Context, debug: bool) -> None:
     \b
     Examples:
       sitstand model show human-3r
-      sitstand inverse-dynamics --model human-3r --motion rise.csv --out torques.csv
+      sitstand predict --scenario unaided --mass 82 --height 1.80 --out out/unaided
+      sitstand inverse-dynamics --model human-3r --motion examples/data/rise.csv --out torques.csv
     """
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug

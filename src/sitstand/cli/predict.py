@@ -6,6 +6,10 @@ refused or busy folder is refused before any solving, and the folder stays locke
 it is written, see ``sitstand.cli.output``) and exits 0 on success, 1 if the solver
 failed (the folder and its summary are still written, with the failure status), 2 on
 bad input or an OS error, 130 when interrupted.
+
+They are shells over :mod:`sitstand.api`: the options are checked by its functions
+(named as options: ``--mass``), the solves are its calls, and the folder is its
+results' ``write``; what is here is the terminal (progress, the verdict, exit status).
 """
 
 from __future__ import annotations

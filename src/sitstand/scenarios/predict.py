@@ -457,8 +457,10 @@ def solve(
         raise InputError(f"starts: must be a whole number >= 1, got {n!r}")
     with _busy(progress, f"building {scenario.name}"):
         predictor = prepare(scenario, jit=jit)
-    if progress is not None:
-        progress(f"{scenario.name}: built in {predictor.build_time_s:.2f} s")
+    if progress is not None:  # with the relaxed problem's build, as the summary counts it
+        built = predictor.build_time_s + (predictor.relaxed.build_time_s
+                                          if predictor.relaxed else 0.0)
+        progress(f"{scenario.name}: built in {built:.2f} s")
     with _busy(progress, f"solving {scenario.name} from {n} starts"):
         prediction = predictor.predict(starts=n, processes=processes, start_from=start_from)
     if progress is not None:
