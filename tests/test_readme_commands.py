@@ -7,7 +7,8 @@ ones (:data:`RUN`, a few seconds each) are also run as written, in a scratch fol
 holding the repository's ``examples/`` (so that the outputs land there); the others
 (solves of tens of seconds to minutes: compare, design, cycle, validate, sweep) are
 run by their own tests (test_predict_cli, test_cycle, test_measured_validate,
-test_batch_run) and by ``tests/test_examples.py``.
+test_batch_run) and by ``tests/test_examples.py``. README's three-line Python use is run
+as written too.
 """
 
 from __future__ import annotations
@@ -91,3 +92,24 @@ def test_the_cheap_commands_run_as_written(tmp_path: Path) -> None:
     assert set(ran) == RUN
     assert (tmp_path / "out" / "unaided" / "report.html").is_file()
     assert (tmp_path / "torques.csv").is_file() and (tmp_path / "tau.csv").is_file()
+
+
+def python_blocks() -> list[str]:
+    return [body for lang, body in re.findall(r"^```([a-z]*)\n(.*?)^```", README.read_text(),
+                                              re.S | re.M) if lang == "python"]
+
+
+def test_the_three_line_python_use_runs_as_written(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """README's first Python block, as written (the others are parsed here, and their
+    calls run by tests/test_api.py and the examples)."""
+    blocks = python_blocks()
+    for block in blocks:
+        compile(block, "README.md", "exec")
+    first = blocks[0]
+    assert len(first.strip().splitlines()) == 3 and first.startswith("import sitstand as ss")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict[str, object] = {}
+    exec(compile(first, "README.md", "exec"), namespace)
+    assert (tmp_path / "out" / "from-python" / "report.html").is_file()
+    assert namespace["rise"].summary["subject"]["mass_kg"] == 82.0  # type: ignore[attr-defined]
