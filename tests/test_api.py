@@ -140,6 +140,19 @@ def test_bad_arguments_are_one_line_naming_the_argument(kwargs: dict[str, Any],
     assert "\n" not in str(caught.value)
 
 
+def test_bad_starts_are_refused_before_any_solve(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sitstand.scenarios.predict as library
+
+    def no_build(*_: Any, **__: Any) -> None:
+        raise AssertionError("a problem was built before the bad starts were refused")
+
+    monkeypatch.setattr(library, "prepare", no_build)
+    with pytest.raises(InputError, match="starts: must be a whole number >= 1, got 0"):
+        ss.predict("aided-spring", starts=0)  # before the unaided twin is solved
+    with pytest.raises(InputError, match="got 1.5"):
+        ss.compare(starts=1.5)  # type: ignore[arg-type]
+
+
 def test_bad_design_and_compare_arguments() -> None:
     with pytest.raises(InputError, match="scenario: unaided: has no device"):
         ss.compare("unaided")

@@ -442,6 +442,13 @@ def _busy(progress: Progress | None, text: str) -> AbstractContextManager[Any]:
     return busy(text) if busy is not None else nullcontext()
 
 
+def _starts(scenario: Scenario, starts: int | None) -> int:
+    n = scenario.starts if starts is None else starts
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise InputError(f"starts: must be a whole number >= 1, got {n!r}")
+    return n
+
+
 def solve(
     scenario: Scenario,
     starts: int | None = None,
@@ -452,9 +459,7 @@ def solve(
 ) -> Prediction:
     """Build ``scenario``'s problem and solve it from ``starts`` starts (default: the
     scenario's) and the ``start_from`` motions, saying so to ``progress``."""
-    n = scenario.starts if starts is None else starts
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise InputError(f"starts: must be a whole number >= 1, got {n!r}")
+    n = _starts(scenario, starts)
     with _busy(progress, f"building {scenario.name}"):
         predictor = prepare(scenario, jit=jit)
     if progress is not None:  # with the relaxed problem's build, as the summary counts it
@@ -485,6 +490,7 @@ def predict(
     rise. One policy for the library and the command line, so that both give the same
     answer (``tests/test_api.py``).
     """
+    _starts(scenario, starts)  # refused before the twin is solved
     start_from = None
     if scenario.device is not None:
         start_from = solve(unaided_twin(scenario), 1, jit=jit, processes=processes,
