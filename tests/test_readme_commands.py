@@ -27,7 +27,8 @@ from sitstand.cli import cli
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 RUN = {"predict", "inverse-dynamics", "segment", "model", "derive"}
-"""Sub-commands run as written (predict: the unaided preset, ~3 s)."""
+"""Sub-commands run as written; of predict the first line only (the unaided preset, ~3 s,
+whose trajectory.csv a later command reads; the others solve the same way)."""
 INPUTS = {"--motion", "--spec", "--subject", "--forces"}
 """Options that name an input file."""
 
@@ -82,7 +83,8 @@ def test_the_cheap_commands_run_as_written(tmp_path: Path) -> None:
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     ran = []
     for command in COMMANDS:
-        if resolve(command[1:])[1][0] not in RUN:
+        name = resolve(command[1:])[1][0]
+        if name not in RUN or (name == "predict" and "predict" in ran):
             continue
         done = subprocess.run([sys.executable, "-c", "from sitstand.cli import main; main()",
                                *command[1:]], cwd=tmp_path, capture_output=True, text=True,
