@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench fuzz lint setup clean test-property-long
+.PHONY: demo test bench fuzz lint setup clean test-property-long docs
 
 setup: $(STAMP)
 
@@ -21,8 +21,13 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/mypy src
 
-test: lint chromium
+test: lint chromium docs
 	$(BIN)/python -m pytest --cov=sitstand --cov-report=term
+
+# The documentation site (mkdocs.yml): the docs/ pages and the API reference from the
+# docstrings, into build/docs; --strict makes every warning an error (about 6 s).
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict  # not --quiet: it would silence the warnings
 
 # the report's browser test needs Debian's chromium (tests/test_report_browser.py)
 .PHONY: chromium

@@ -147,7 +147,7 @@ class InverseDynamics:
         """The same compiled function for another chain of identical structure.
 
         Raises:
-            ValueError if the function was built with the numbers baked in.
+            ValueError: the function was built with the numbers baked in.
         """
         if self.parameters is None:
             raise ValueError("built with parametric=False: build again for another chain")

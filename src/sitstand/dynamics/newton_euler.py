@@ -67,7 +67,9 @@ def rnea(
 
     Args:
         chain: the mechanism (numbers or CasADi symbols in its fields).
-        q, qd, qdd: joint positions, rates and accelerations, each (n, 1) CasADi or (n,).
+        q: joint positions (rad, or m for a prismatic joint), (n, 1) CasADi or (n,).
+        qd: joint rates (per s), same shape as ``q``.
+        qdd: joint accelerations (per s²), same shape as ``q``.
         external: point forces acting on links (e.g. the device on the trunk).
 
     Returns:

@@ -219,10 +219,9 @@ def validate(chain: Chain, source: str = "chain") -> None:
     """Check a numeric chain for physical sense.
 
     Raises:
-        sitstand.errors.InputError naming the joint and field: a negative mass, an
-        inertia that is not symmetric positive semi-definite (zero is allowed, for
-        massless links), non-finite numbers,
-        duplicate joint names.
+        sitstand.errors.InputError: naming the joint and field: a negative mass, an
+            inertia that is not symmetric positive semi-definite (zero is allowed, for
+            massless links), non-finite numbers, duplicate joint names.
     """
     from sitstand.errors import InputError
 

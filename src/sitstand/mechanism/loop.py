@@ -391,7 +391,7 @@ def check_actuation(closed: ClosedChain, source: str = "model") -> None:
 
     Raises:
         InputError: under-actuated (fewer actuators than degrees of freedom), or
-        over-actuated without ``redundant`` (more actuators than degrees of freedom).
+            over-actuated without ``redundant`` (more actuators than degrees of freedom).
     """
     dof = grubler_mobility(closed)
     na = len(closed.active)

@@ -480,8 +480,9 @@ class LoopSolver:
         """Full Q, QD, QDD (N, n) along a path of independent values and their derivatives.
 
         Args:
-            Theta, Theta_d, Theta_dd: (N, k) independent joints (rad or m) and their
-                first and second time derivatives (per s, per s²).
+            Theta: (N, k) independent joints, rad or m.
+            Theta_d: (N, k) their first time derivatives, per s.
+            Theta_dd: (N, k) their second time derivatives, per s².
             guess: (n,) Newton start selecting the branch (ignored by the closed form).
 
         With a closed form, all N samples are one vectorised evaluation of the closed

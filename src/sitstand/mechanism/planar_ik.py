@@ -46,7 +46,7 @@ def inverse(chain: Planar3R, pose: np.ndarray, knee_sign: int) -> np.ndarray:
         q of the same leading shape, rad, with θ1 and θ3 wrapped to (−π, π].
 
     Raises:
-        InputError if the hip point is out of the legs' reach.
+        InputError: the hip point is out of the legs' reach.
     """
     if knee_sign not in (1, -1):
         raise ValueError("knee_sign must be +1 or -1")
