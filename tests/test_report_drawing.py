@@ -50,11 +50,14 @@ def test_device_drawn_from_the_shoulders_to_its_ground_point():
     assert np.abs(drawn.feet_point[:, 0] - run.trajectory["cop_x_m"]).max() < 1e-12
 
 
-@pytest.mark.parametrize("n_frames", [2, 13, 250])  # 250: times closer than the label shows
+@pytest.mark.parametrize("n_frames", [2, 13, 250])  # 250: more than a real-time GIF can show
 def test_gif_has_the_frames_asked_and_the_head_rises(tmp_path, n_frames):
     run = unaided_run()
     frames = write_animation(tmp_path / "a.gif", run, n_frames=n_frames)
-    assert frames.n_frames == n_frames
+    # at most one frame per 40 ms of the 2 s rise (real time: browsers slow shorter delays)
+    expected = min(n_frames, 51)
+    assert frames.n_frames == expected
+    n_frames = expected
     assert frames.time[0] == run.trajectory["time_s"][0]
     assert frames.time[-1] == run.trajectory["time_s"][-1]
     head = frames.head_centre[:, 1]
@@ -83,3 +86,50 @@ def test_snapshot_strip(tmp_path):
         assert width > 2 * height  # a strip
         pixels = np.asarray(image.convert("L"))
         assert pixels.std() > 10  # something drawn
+
+
+def _delays_ms(path) -> list[int]:
+    with Image.open(path) as gif:
+        delays = []
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            delays.append(int(gif.info["duration"]))
+    return delays
+
+
+@pytest.mark.parametrize(("duration", "samples", "n_frames"),
+                         [(2.0, 201, 40), (0.56, 57, 40), (3.3, 100, 24), (1.234, 30, 7)])
+def test_the_gif_plays_in_real_time(tmp_path, duration, samples, n_frames):
+    """The GIF's delays add up to the motion's duration; none is below the 20 ms that
+    browsers honour; frames are at least 40 ms apart, so a short motion gets fewer."""
+    run = unaided_run(samples=samples, duration=duration)
+    frames = write_animation(tmp_path / "a.gif", run, n_frames=n_frames)
+    delays = _delays_ms(tmp_path / "a.gif")
+    span = float(run.trajectory["time_s"][-1] - run.trajectory["time_s"][0])
+    assert len(delays) == frames.n_frames == min(n_frames, int(span / 0.04 + 1e-9) + 1)
+    assert abs(sum(delays) - 1000.0 * span) <= 5.0
+    assert min(delays) >= 20
+    # each frame is shown around its own time: its start is within 10 ms of the midpoint
+    starts = np.cumsum([0, *delays[:-1]]) / 1000.0
+    mids = np.concatenate([[0.0], 0.5 * (frames.time[1:] + frames.time[:-1]) - frames.time[0]])
+    assert np.abs(starts - mids).max() <= 0.0101
+
+
+def test_each_frame_is_labelled_with_its_time_and_phase():
+    from matplotlib.figure import Figure
+
+    from sitstand.report.animation import _Pose
+    from sitstand.report.phases import phases
+
+    run = unaided_run(samples=201, duration=2.0, window=(0, 201))
+    frames = stick_frames(run, frame_times(run.trajectory["time_s"], 5))
+    fig = Figure()
+    pose = _Pose(fig.add_subplot(), frames, timing=phases(run))
+    texts = []
+    for k in range(frames.n_frames):
+        pose.show(k)
+        assert pose.text is not None
+        texts.append(pose.text.get_text())
+    assert texts[0].startswith("t = 0.00 s") and "0 % of the rise: seat-off" in texts[0]
+    assert "rising" in texts[1] and texts[-1].startswith("t = 2.00 s")
+    assert len(set(texts)) == len(texts)

@@ -41,6 +41,9 @@ def run_result(prediction: Prediction, name: str | None = None) -> RunResult:
         ground = float(prediction.summary["device_ground_x_m"])
         closed = closed_chain(sc, body)
         chain, spec = split_device_chain(closed.chain, np.array([ground, 0.0, 0.0]))
+    time = np.asarray(prediction.trajectory["time_s"], dtype=float)
+    span = float(time[-1] - time[0])
+    knots = tuple(float(time[0]) + span * i / sc.segments for i in range(1, sc.segments))
     return RunResult(
         name=name or sc.name,
         trajectory=prediction.trajectory,
@@ -49,4 +52,5 @@ def run_result(prediction: Prediction, name: str | None = None) -> RunResult:
         chain=chain,
         device_spec=spec,
         scenario_text=sc.source_text,
+        knot_times_s=knots,
     )

@@ -65,6 +65,9 @@ class RunResult:
         device_spec: the device for ``model.osim`` (its ground point is where the tip's
             reaction is applied), or None for an unaided run.
         scenario_text: the scenario as the person wrote it (TOML), shown in the report.
+        knot_times_s: the interior knots of the joint angles' splines, s (the report
+            marks them on the torque plots: the torques have kinks there); empty if
+            unknown.
     """
 
     name: str
@@ -74,6 +77,7 @@ class RunResult:
     chain: Chain
     device_spec: DeviceSpec | None = None
     scenario_text: str = ""
+    knot_times_s: tuple[float, ...] = ()
 
 
 def q_key(joint: str) -> str:
@@ -118,6 +122,23 @@ def geometry_value(run: RunResult, key: str) -> Any:
     """A geometry entry, with the documented default when it is absent."""
     value = run.geometry.get(key)
     return GEOMETRY_DEFAULTS.get(key) if value is None else value
+
+
+def body_mass_kg(run: RunResult) -> float | None:
+    """The subject's body mass from the summary (``subject.mass_kg``), kg, or None."""
+    subject = run.summary.get("subject")
+    mass = subject.get("mass_kg") if isinstance(subject, Mapping) else None
+    if not isinstance(mass, int | float) or isinstance(mass, bool):
+        return None
+    return float(mass) if math.isfinite(mass) and mass > 0 else None
+
+
+def body_weight_N(run: RunResult) -> float | None:
+    """Body mass times the chain's gravity, N, or None without a body mass."""
+    mass = body_mass_kg(run)
+    if mass is None:
+        return None
+    return mass * float(np.linalg.norm(np.asarray(run.chain.gravity, dtype=float)))
 
 
 def validate_run(run: RunResult) -> None:
@@ -246,6 +267,8 @@ __all__ = [
     "HUMAN_JOINTS",
     "JOINTS",
     "RunResult",
+    "body_mass_kg",
+    "body_weight_N",
     "effort_key",
     "geometry_value",
     "has_device",
