@@ -205,6 +205,13 @@ def test_the_page_opens_with_words_and_labels_its_numbers(pair):
     assert row is not None
     peak = float(unaided.trajectory["feet_grf_y_N"].max())
     assert float(row.group(1)) == pytest.approx(peak / (MASS * G), rel=1e-2)
+    # the literature table: the peak knee extension moment per leg and kg, from τ2 < 0
+    row = re.search(r"<th>knee: peak extension moment per leg</th>"
+                    r'<td class="num">([^<]+)</td><td class="num">([^<]+)</td>'
+                    r"<td>0.51 to 1.97</td><td>-3.94 to -1.02</td>", text)
+    assert row is not None
+    expected = [float(np.max(-r.trajectory["knee_tau_Nm"])) / MASS / 2 for r in (unaided, aided)]
+    assert [float(v) for v in row.groups()] == pytest.approx(expected, rel=1e-3)
     # the conventions are stated, the raw keys kept in the appendix
     for needle in ("both legs combined", "knee flexion, hip extension", "seat-off",
                    "end of the rise", "body weights", "per leg", "jerk",

@@ -105,9 +105,10 @@ def _mark_phases(fig: Figure, axes: Sequence[Axes], runs: Sequence[RunResult],
                           (100.0, f"{first.end_label} ", "right")):
         top.text(x, 0.98, text, transform=top.get_xaxis_transform(), ha=side, va="top",
                  fontsize=8, color="0.3")
-    if hi > 100.0:
-        top.text((100.0 + hi) / 2, 0.98, "standing", transform=top.get_xaxis_transform(),
-                 ha="center", va="top", fontsize=8, color="0.4")
+    for a, b in ((100.0, hi), (lo, 0.0)):
+        if b > a:
+            top.text((a + b) / 2, 0.98, "standing", transform=top.get_xaxis_transform(),
+                     ha="center", va="top", fontsize=8, color="0.4")
     movement = first.movement
     if len(runs) == 1:
         axes[-1].set_xlabel(f"% of the {movement} (0 % {first.start_label}, 100 % "
@@ -116,7 +117,8 @@ def _mark_phases(fig: Figure, axes: Sequence[Axes], runs: Sequence[RunResult],
         sec = top.secondary_xaxis("top", functions=functions)
         sec.set_xlabel("time (s)", fontsize=8, labelpad=10)
         sec.tick_params(labelsize=7)
-    else:
+    else:  # no seconds axis on top: take back its margin
+        fig.subplots_adjust(top=1 - 0.45 / fig.get_figheight())
         ends = ", ".join(f"{r.name} {c.phases.end_s:.2f} s" for r, c in zip(runs, clocks))
         axes[-1].set_xlabel(f"% of each run's {movement} (0 % {first.start_label}; 100 % "
                             f"{first.end_label}: {ends})", fontsize=9)
@@ -124,6 +126,11 @@ def _mark_phases(fig: Figure, axes: Sequence[Axes], runs: Sequence[RunResult],
     if trimmed:
         fig.text(0.99, 0.005, f"quiet standing after {TAIL_PCT:.0f} % not drawn (runs end at "
                  f"t = {max(trimmed):.2f} s)", ha="right", va="bottom", fontsize=7, color="0.4")
+    early = [c.phases.first_s for c in clocks if not c.shown[0]]
+    if early:
+        fig.text(0.01, 0.005, f"quiet standing before {100 - TAIL_PCT:.0f} % not drawn (runs "
+                 f"start at t = {min(early):.2f} s)", ha="left", va="bottom", fontsize=7,
+                 color="0.4")
 
 
 def _save(fig: Figure, path: Path, title: str, runs: Sequence[RunResult],

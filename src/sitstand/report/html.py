@@ -28,9 +28,22 @@ import numpy as np
 
 from sitstand.report.figures import CAPTIONS, TAIL_PCT
 from sitstand.report.labels import LABELS, Label, shown_value
-from sitstand.report.literature import LEGS, SIGN_CONVENTION, YOSHIOKA_2007, both_legs_band
+from sitstand.report.literature import (
+    SIGN_CONVENTION,
+    YOSHIOKA_2007,
+    both_legs_band,
+    per_leg_extension,
+)
 from sitstand.report.phases import STANDING_TOLERANCE_DEG, phases
-from sitstand.report.run import HUMAN_JOINTS, RunResult, body_weight_N, json_ready
+from sitstand.report.run import (
+    HUMAN_JOINTS,
+    RunResult,
+    body_mass_kg,
+    body_weight_N,
+    effort_key,
+    json_ready,
+    series,
+)
 from sitstand.report.verdict import verdict_sentences
 
 STYLE = """
@@ -154,9 +167,13 @@ def validity_section(pages: Sequence[RunPage]) -> str:
                          c.get("worst"), limit, c.get("unit"), c.get("at_time_s"),
                          "yes" if c.get("applies", True) else "no (scenario)",
                          c.get("detail", "")])
-    if rows:
+    if rows:  # the checks' table open only when one failed
+        failed = any(r[2] == "FAIL" for r in rows)
+        out.append(f"<details{' open' if failed else ''}><summary>the {len(rows)} checks, "
+                   "worst values and limits</summary>")
         out.append(_table(["check", "run", "result", "worst", "limit", "unit", "at t (s)",
                            "applies", "detail"], rows))
+        out.append("</details>")
     out.append("</section>")
     return "".join(out)
 
@@ -245,17 +262,20 @@ def verdict_section(pages: Sequence[RunPage], comparison: Mapping[str, Any] | No
 
 
 def _literature_table(pages: Sequence[RunPage]) -> str:
-    """Each run's peak torques per leg and kg against Yoshioka 2007's ranges."""
+    """Each run's peak extension (ankle: plantarflexion) moment per leg and kg, from its
+    trajectory, against Yoshioka 2007's ranges of the same."""
     rows = []
     for joint in HUMAN_JOINTS:
         band = both_legs_band(joint)
         values: list[Any] = []
         for p in pages:
-            peaks = p.run.summary.get("peak_abs_torque_Nm_per_kg")
-            v = peaks.get(joint) if isinstance(peaks, Mapping) else None
-            values.append(v / LEGS if isinstance(v, int | float) else None)
+            tau = series(p.run.trajectory, effort_key(joint))
+            mass = body_mass_kg(p.run)
+            values.append(None if tau is None or mass is None else
+                          float(np.max(per_leg_extension(joint, tau / mass))))
         lo, hi = band.per_leg
-        rows.append([f"{joint} peak |torque| per leg", *values, f"{lo:g} to {hi:g}",
+        what = "plantarflexion" if joint == "ankle" else "extension"
+        rows.append([f"{joint}: peak {what} moment per leg", *values, f"{lo:g} to {hi:g}",
                      f"{band.low:g} to {band.high:g}"])
     header = ["N·m/kg", *(p.run.name for p in pages), "Yoshioka 2007, per leg",
               "drawn band, both legs, our signs"]
@@ -307,7 +327,10 @@ def _subject(run: RunResult) -> str:
     subject = run.summary.get("subject", {})
     rows: list[list[Any]] = []
     if isinstance(subject, Mapping):
-        rows += [[k, v] for k, v in flatten(json_ready(subject)).items()]
+        for k, v in flatten(json_ready(subject)).items():
+            label = LABELS.get(f"subject.{k}")
+            rows.append([f"{label.text} ({label.unit})" if label and label.unit else
+                         label.text if label else k, v])
     parts = _table(["subject", "value"], rows) if rows else ""
     links = []
     lengths = {"ankle": "shank_m", "knee": "thigh_m", "hip": "hat_m"}

@@ -26,6 +26,7 @@ lies on the negative side.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 YOSHIOKA_2007 = ("Yoshioka, Nagano, Himeno & Fukashiro 2007, \"Computation of the kinematics "
                  "and the minimum peak joint moments of sit-to-stand movements\", BioMedical "
@@ -88,8 +89,9 @@ def both_legs_band(joint: str) -> Band:
     return Band(joint, ends[0], ends[1], (lo, hi), YOSHIOKA_2007)
 
 
-def per_leg_extension(joint: str, tau_per_kg_both_legs: float) -> float:
-    """A both-leg torque per kg in sitstand's signs as one leg's, extension positive."""
+def per_leg_extension(joint: str, tau_per_kg_both_legs: Any) -> Any:
+    """A both-leg torque per kg in sitstand's signs (a number or an array) as one leg's,
+    extension (ankle: plantarflexion) positive."""
     return EXTENSION_SIGN[joint] * tau_per_kg_both_legs / LEGS
 
 
