@@ -101,15 +101,17 @@ def _mark_phases(fig: Figure, axes: Sequence[Axes], runs: Sequence[RunResult],
         if lo < 0.0:
             ax.axvspan(lo, 0.0, color="0.85", alpha=0.5, lw=0)
     top = axes[0]
-    for x, text, side in ((0.0, f" {first.start_label}", "left"),
-                          (100.0, f"{first.end_label} ", "right")):
+    same = len({c.phases.rising for c in clocks}) == 1  # a cycle has a rise and a sit-down
+    start_label = first.start_label if same else "start"
+    end_label = first.end_label if same else "end"
+    for x, text, side in ((0.0, f" {start_label}", "left"), (100.0, f"{end_label} ", "right")):
         top.text(x, 0.98, text, transform=top.get_xaxis_transform(), ha=side, va="top",
                  fontsize=8, color="0.3")
     for a, b in ((100.0, hi), (lo, 0.0)):
         if b > a:
             top.text((a + b) / 2, 0.98, "standing", transform=top.get_xaxis_transform(),
                      ha="center", va="top", fontsize=8, color="0.4")
-    movement = first.movement
+    movement = first.movement if same else "movement"
     if len(runs) == 1:
         axes[-1].set_xlabel(f"% of the {movement} (0 % {first.start_label}, 100 % "
                             f"{first.end_label} at t = {first.end_s:.2f} s)")
@@ -120,8 +122,8 @@ def _mark_phases(fig: Figure, axes: Sequence[Axes], runs: Sequence[RunResult],
     else:  # no seconds axis on top: take back its margin
         fig.subplots_adjust(top=1 - 0.45 / fig.get_figheight())
         ends = ", ".join(f"{r.name} {c.phases.end_s:.2f} s" for r, c in zip(runs, clocks))
-        axes[-1].set_xlabel(f"% of each run's {movement} (0 % {first.start_label}; 100 % "
-                            f"{first.end_label}: {ends})", fontsize=9)
+        axes[-1].set_xlabel(f"% of each run's {movement} (0 % {start_label}; 100 % "
+                            f"{end_label}: {ends})", fontsize=9)
     trimmed = [c.phases.last_s for c in clocks if not c.shown[-1]]
     if trimmed:
         fig.text(0.99, 0.005, f"quiet standing after {TAIL_PCT:.0f} % not drawn (runs end at "

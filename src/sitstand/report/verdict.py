@@ -133,9 +133,9 @@ def verdict_sentences(runs: Sequence[RunResult],
         if isinstance(aided, Mapping):
             out += _device_sentences(aided)
     else:
-        for run in runs:
-            out += _single_run_sentences(run)
-            out += _device_sentences(run.summary)
+        for run in runs:  # several runs without a comparison (a cycle): each by name
+            own = _single_run_sentences(run) + _device_sentences(run.summary)
+            out += [f"{run.name}: {s}" for s in own] if len(runs) > 1 else own
     feet = [(run.name, feet_friction_needed(run.summary)) for run in runs]
     feet_known = [(n, mu) for n, mu in feet if mu is not None]
     if feet_known:
