@@ -217,3 +217,26 @@ def test_the_page_opens_with_words_and_labels_its_numbers(pair):
                    "end of the rise", "body weights", "per leg", "jerk",
                    "<h2>Appendix: every summary key</h2>", ">knee_peak_reduction_pct<"):
         assert needle in text, needle
+
+
+def test_the_marked_knots_are_where_the_jerk_jumps():
+    """run_result's knot times against the motion itself: q̈ of a cubic spline is linear
+    on each span, so its slope (the jerk) changes only across a knot."""
+    from sitstand.report.prediction import run_result
+    from sitstand.scenarios.predict import prepare
+    from sitstand.scenarios.scenario import load_scenario
+
+    scenario = replace(load_scenario("unaided"), segments=8, samples=81)
+    run = run_result(prepare(scenario).predict(starts=1))
+    t = run.trajectory["time_s"]
+    assert len(run.knot_times_s) == 7
+    assert np.allclose(run.knot_times_s, t[0] + (t[-1] - t[0]) * np.arange(1, 8) / 8)
+    qdd = np.column_stack([run.trajectory[f"{j}_qdd_rad_s2"] for j in ("ankle", "knee", "hip")])
+    jerk = np.diff(qdd, axis=0) / np.diff(t)[:, None]  # per sample interval
+    change = np.abs(np.diff(jerk, axis=0)).max(axis=1)  # at each interior sample
+    # a sample interval pair [t_k-1, t_k+1] straddling a knot may change; no other may
+    near = np.array([any(t[k - 1] < kt < t[k + 1] for kt in run.knot_times_s)
+                     for k in range(1, t.size - 1)])
+    assert near.sum() >= 7
+    assert change[~near].max() < 1e-6 * change[near].max()
+    assert change[near].max() > 0
