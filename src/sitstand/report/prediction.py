@@ -42,6 +42,9 @@ def run_result(prediction: Prediction, name: str | None = None) -> RunResult:
         ground = float(prediction.summary["device_ground_x_m"])
         closed = closed_chain(sc, body)
         chain, spec = split_device_chain(closed.chain, np.array([ground, 0.0, 0.0]))
+    time = np.asarray(prediction.trajectory["time_s"], dtype=float)
+    span = float(time[-1] - time[0])
+    knots = tuple(float(time[0]) + span * i / sc.segments for i in range(1, sc.segments))
     return RunResult(
         name=name or sc.name,
         trajectory=prediction.trajectory,
@@ -53,4 +56,5 @@ def run_result(prediction: Prediction, name: str | None = None) -> RunResult:
         feet=Feet(body.feet_mass_kg, body.foot.com_x_m, body.foot.ankle_height_m,
                   body.foot.heel_m, body.foot.toe_m),
         joint_limits=(sc.limits.q_min, sc.limits.q_max),
+        knot_times_s=knots,
     )

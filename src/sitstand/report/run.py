@@ -74,6 +74,9 @@ class RunResult:
             feet's reaction; None: massless feet with the ankle on the floor.
         joint_limits: ``(q_min, q_max)``, each shape (3,), rad: the human joints'
             ranges in ``model.osim``; None: ±2π.
+        knot_times_s: the interior knots of the joint angles' splines, s (the report
+            marks them on the torque plots: the torques have kinks there); empty if
+            unknown.
     """
 
     name: str
@@ -85,6 +88,7 @@ class RunResult:
     scenario_text: str = ""
     feet: Feet | None = None
     joint_limits: tuple[Any, Any] | None = None
+    knot_times_s: tuple[float, ...] = ()
 
 
 def q_key(joint: str) -> str:
@@ -129,6 +133,23 @@ def geometry_value(run: RunResult, key: str) -> Any:
     """A geometry entry, with the documented default when it is absent."""
     value = run.geometry.get(key)
     return GEOMETRY_DEFAULTS.get(key) if value is None else value
+
+
+def body_mass_kg(run: RunResult) -> float | None:
+    """The subject's body mass from the summary (``subject.mass_kg``), kg, or None."""
+    subject = run.summary.get("subject")
+    mass = subject.get("mass_kg") if isinstance(subject, Mapping) else None
+    if not isinstance(mass, int | float) or isinstance(mass, bool):
+        return None
+    return float(mass) if math.isfinite(mass) and mass > 0 else None
+
+
+def body_weight_N(run: RunResult) -> float | None:
+    """Body mass times the chain's gravity, N, or None without a body mass."""
+    mass = body_mass_kg(run)
+    if mass is None:
+        return None
+    return mass * float(np.linalg.norm(np.asarray(run.chain.gravity, dtype=float)))
 
 
 def validate_run(run: RunResult) -> None:
@@ -257,6 +278,8 @@ __all__ = [
     "HUMAN_JOINTS",
     "JOINTS",
     "RunResult",
+    "body_mass_kg",
+    "body_weight_N",
     "effort_key",
     "geometry_value",
     "has_device",
