@@ -3,8 +3,6 @@
 site_name: sitstand
 site_description: Predict human sit-to-stand, unaided and with an assistive device.
 docs_dir: docs
-hooks:
-  - scripts/docs_hooks.py   # see PENDING there
 site_dir: build/docs
 use_directory_urls: false   # the built site opens from the file system too
 theme:
@@ -28,8 +26,10 @@ nav:
       - Sweeps: sweeps.md
       - Speed: speed.md
       - Reading the report: report.md
+      - OpenSim round trip: opensim.md
   - API reference:
       - Overview: api/index.md
+      - sitstand (the Python API): api/sitstand.md
       - sitstand.scenarios: api/scenarios.md
       - sitstand.optimize: api/optimize.md
       - sitstand.dynamics: api/dynamics.md
@@ -38,6 +38,7 @@ nav:
       - sitstand.trajectory: api/trajectory.md
       - sitstand.report: api/report.md
       - sitstand.io: api/io.md
+      - sitstand.batch: api/batch.md
 markdown_extensions:
   - toc:
       permalink: true

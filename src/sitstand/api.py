@@ -591,8 +591,10 @@ def predict(
             TOML file or a :class:`Scenario`.
         subject: a :class:`Subject`, or a TOML file with a ``[subject]`` table; replaces
             the scenario's.
-        mass, height, sex, age: body mass (kg), stature (m), ``"male"``/``"female"`` (de
-            Leva's table), age (years, the strength model's group), over the subject's.
+        mass: body mass, kg, over the subject's.
+        height: stature, m.
+        sex: ``"male"`` or ``"female"`` (de Leva's table).
+        age: years (the strength model's age group).
         strength: joint -> factor of the modelled strength, e.g. ``{"knee": 0.6}``.
         duration: the rise's duration, s (default: the scenario's).
         starts: multistart count (default: the scenario's). An aided scenario's rise
@@ -672,7 +674,9 @@ def design(
         stiffness_factors: multiples of the designed stiffness for that sweep.
         strength_sweep: ``(joint, strengths)``: down to which strength the person
             rises alone, with the device at its best and at the designed setting.
-        Others as :func:`predict`.
+
+    The subject's arguments (``subject``, ``mass``, ``height``, ``sex``, ``age``,
+    ``strength``) and ``starts`` are as in :func:`predict`.
     """
     from sitstand.scenarios.design import design_study
 

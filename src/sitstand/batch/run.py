@@ -250,8 +250,9 @@ def run_sweep(
 
     Raises:
         InputError: a bad spec or case (before anything runs), both ``scheduler`` and
-        ``workers``, an unreachable scheduler (within ~10 s), a folder in use, a folder
-        that is neither new, empty nor a sweep's (``results_folder.check_sweep_folder``).
+            ``workers``, an unreachable scheduler (within ~10 s), a folder in use, a
+            folder that is neither new, empty nor a sweep's
+            (``results_folder.check_sweep_folder``).
         OSError: the folder cannot be written (read-only, disk full...).
     """
     t0 = time.perf_counter()

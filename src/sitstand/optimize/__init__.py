@@ -1,7 +1,7 @@
 """Trajectory optimisation: B-spline motions, effort criteria, constraints, IPOPT.
 
 The engine knows nothing of humans or devices: a :class:`Problem` takes a CasADi
-function from (q, q̇, q̈, parameters[, design][, t]) to named signals, and criteria and
+function from ``(q, q̇, q̈, parameters[, design][, t])`` to named signals, and criteria and
 constraints refer to the signals by name.
 
 Typical use::

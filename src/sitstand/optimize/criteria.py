@@ -195,7 +195,7 @@ def criterion(name: str, weight: float = 1.0, **options: Any) -> Criterion:
     """A criterion by name, e.g. ``criterion("dynamic_effort", strength=[150, 300, 200])``.
 
     Raises:
-        InputError for an unknown name or option, or a weight that is not ≥ 0.
+        InputError: an unknown name or option, or a weight that is not ≥ 0.
     """
     if name not in CRITERIA:
         raise InputError(f"criteria: unknown criterion {name!r} (known: {', '.join(CRITERIA)})")

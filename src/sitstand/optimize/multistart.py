@@ -133,14 +133,16 @@ def multistart(
         seed: seed of the generator of the starts (same seed, same result).
         processes: worker processes (forked; 1 = in this process).
         spread: see :func:`random_starts`.
-        parameters, boundary, duration: as in :func:`~sitstand.optimize.solve.solve`.
+        parameters: as in :func:`~sitstand.optimize.solve.solve`.
+        boundary: as in :func:`~sitstand.optimize.solve.solve`.
+        duration: as in :func:`~sitstand.optimize.solve.solve`.
         include_default: also solve from the default straight-line start (index −1).
         x_tolerance: two optima are the same if their control points differ by at most
             this (rad or m) and ...
         f_tolerance: ... their objectives by at most this, relative.
 
     Raises:
-        InputError for input visible before solving (as in ``solve``).
+        InputError: input visible before solving (as in ``solve``).
     """
     t0 = time.perf_counter()
     if processes < 1:

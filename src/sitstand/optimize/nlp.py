@@ -201,7 +201,7 @@ class CompiledProblem:
 
         Raises:
             InputError: boundary positions (or eliminated control points) outside the
-            joint ranges, a duration outside its bounds, bad parameter sizes.
+                joint ranges, a duration outside its bounds, bad parameter sizes.
         """
         from sitstand.optimize.problem import Duration
 
@@ -447,8 +447,8 @@ def build(
 
     Raises:
         InputError: unknown criterion, bad signals interface, unknown signal name, a
-        duration outside its bounds, and the other structural checks of
-        :meth:`Problem.check`.
+            duration outside its bounds, and the other structural checks of
+            :meth:`Problem.check`.
     """
     t_start = time.perf_counter()
     if mode not in ("structured", "expand", "mx"):

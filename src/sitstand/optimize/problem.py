@@ -124,7 +124,7 @@ class Problem:
     """Everything that defines one optimisation, with default numbers for each solve.
 
     Attributes:
-        signals: CasADi function (q, qd, qdd[, p][, z][, t]) -> named signals (see
+        signals: CasADi function ``(q, qd, qdd[, p][, z][, t])`` -> named signals (see
             :mod:`sitstand.optimize.signals`).
         boundary: boundary conditions; which of them are given fixes the structure, their
             values are defaults that :meth:`solve` may replace.

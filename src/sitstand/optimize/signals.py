@@ -36,7 +36,7 @@ def check_signals_function(function: ca.Function, n: int, n_design: int) -> dict
     """Validate the signals function's interface; return its input sizes by name.
 
     Raises:
-        InputError naming the input or output that does not fit.
+        InputError: naming the input or output that does not fit.
     """
     sizes: dict[str, int] = {}
     for i in range(function.n_in()):
@@ -109,7 +109,7 @@ def component(signals: Mapping[str, Any], name: str, index: int | None) -> Any:
     """One entry (or the whole column when ``index`` is None) of a signal.
 
     Raises:
-        InputError if the index is out of range.
+        InputError: the index is out of range.
     """
     value = signals[name]
     if index is None:

@@ -208,7 +208,7 @@ def solve(
             known optimum (:meth:`~sitstand.scenarios.predict.Predictor.resolve`).
 
     Raises:
-        InputError only for input that is wrong before solving.
+        InputError: only for input that is wrong before solving.
     """
     if method not in ("ipopt", "sqp"):
         raise InputError(f"method: expected 'ipopt' or 'sqp', got {method!r}")

@@ -295,12 +295,15 @@ def structured_functions(
         functions: the per-sample functions (their sizes and the sample windows).
         compiled: :func:`mapped`'s functions, as CasADi functions or compiled C.
         asm: the scatter maps.
-        X, P: NLP variables and parameters (MX symbols).
+        X: NLP variables (MX symbol).
+        P: NLP parameters (MX symbol).
         xi: ξ(X, P) (n_xi, 1).
         T_fixed: the fixed duration (an entry of P), or 1 if free (unused).
-        r, e: per-sample signal-constraint and epigraph rows.
+        r: per-sample signal-constraint rows.
+        e: per-sample epigraph rows.
         f_global: objective terms outside the samples (MX of X, P).
-        g_head, g_tail: constraint rows before / after the per-sample ones (MX).
+        g_head: constraint rows before the per-sample ones (MX).
+        g_tail: constraint rows after the per-sample ones (MX).
         chosen: the samples whose signal-constraint rows enter g (default: all).
 
     Returns:

@@ -333,9 +333,9 @@ def ground_for_lock(scenario: Scenario, lock_length_m: float, where: str) -> flo
     ``x = shoulder_x + sqrt(L² − shoulder_y²)`` (the tip in front of the shoulder).
 
     Raises:
-        InputError naming ``where`` when the length cannot reach the floor from the
-        standing shoulder, or the point is one the device cannot take (out of the device's
-        ground-point bounds, or unreachable from the seated pose).
+        InputError: naming ``where`` when the length cannot reach the floor from the
+            standing shoulder, or the point is one the device cannot take (out of the
+            device's ground-point bounds, or unreachable from the seated pose).
     """
     if not (math.isfinite(lock_length_m) and lock_length_m > 0):
         raise InputError(f"{where}: must be a length > 0 m, got {lock_length_m:g}")

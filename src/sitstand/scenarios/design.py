@@ -252,11 +252,13 @@ def design_study(
     """Design the device for ``goal`` from the person's two headline rises.
 
     Args:
-        unaided, min_effort: the unaided rise and the min-effort co-design of the same
-            person and task (as ``compare --device spring`` solves them).
+        unaided: the unaided rise of the person and task (as ``compare --device
+            spring`` solves it).
+        min_effort: the min-effort co-design of the same person and task.
         goal: one of :data:`sitstand.scenarios.goals.GOALS`.
-        ground_points_m, stiffness_factors: the goal design's sweep (see
-            :func:`design_device`); empty ground points skip it.
+        ground_points_m: the goal design's sweep of ground points (see
+            :func:`design_device`); empty skips the sweep.
+        stiffness_factors: the same sweep's stiffness factors.
         strength_sweep: ``(joint, strengths)`` for :func:`.feasibility.strength_sweep`,
             with the goal design's spring and the min-effort one as fixed settings.
         processes: the strength sweep's settings side by side (forked processes).

@@ -296,7 +296,7 @@ def check_reach(scenario: Scenario, body: ThreeLinkBody) -> None:
     the start or end pose (the loop could not close there).
 
     Raises:
-        InputError naming the pose and the device's reachable range.
+        InputError: naming the pose and the device's reachable range.
     """
     device = scenario.device
     assert device is not None
