@@ -15,16 +15,23 @@ Formulation (why it is fast):
   signals' parameters ``p``, the boundary values, a fixed duration; joint limits and
   constraint bounds are IPOPT's ``lbx/ubx/lbg/ubg``.
 
-NLP vector layouts:
+NLP vector layouts (:class:`XLayout`, :class:`PLayout`, :class:`GLayout`):
 
-* ``x = [vec(C_free) (n_free·n, column j = coordinate j), T (if free), z (n_z), u (n_u)]``
+* ``x = [vec(C_free) (n_free·n, column j = coordinate j), T (if free), z (n_z),
+  epigraph (n_epigraph)]``
 * ``P = [p (n_p), vec(R) (n_cond·n, R[c, j] = condition c of coordinate j), T (if fixed)]``
-* ``g = [eliminated control points (if they depend on x), per-sample rows (r·N, sample
+* ``g = [eliminated control points (if they depend on x), per-sample rows (r·N_c, sample
   after sample), peak rows (e·N), design rows]``
+
+:func:`build` takes the steps in that order: the per-sample model
+(:func:`_sample_model`), the control points as functions of x and P
+(:func:`_control_points`), the constraint rows (:func:`_constraint_rows`), the
+derivatives (:func:`_derivatives`) and the IPOPT solver.
 """
 
 from __future__ import annotations
 
+import enum
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -63,18 +70,157 @@ DEFAULT_IPOPT: dict[str, Any] = {
 }
 
 
+class RowKind(enum.IntEnum):
+    """What a row of g constrains (the values of :attr:`RowInfo.kind`)."""
+
+    CONTROL_POINT = 0  # an eliminated control point, kept in its joint range
+    SIGNAL = 1  # a signal constraint at one sample
+    PEAK = 2  # a peak criterion's epigraph row at one sample: value − bound ≤ 0
+    DESIGN = 3  # a design constraint (not per sample)
+
+
 @dataclass(frozen=True)
 class RowInfo:
     """What each entry of g is: a label index, its sample (−1: not per sample), its kind.
 
-    Kinds: 0 eliminated control point (joint range), 1 signal constraint, 2 peak
-    (epigraph) row, 3 design constraint.
+    Attributes:
+        label: (n_g,) index into ``labels`` of each row.
+        sample: (n_g,) sample index of each row, −1 for rows not per sample.
+        kind: (n_g,) :class:`RowKind` of each row, as integers.
+        labels: the row labels.
     """
 
     label: np.ndarray
     sample: np.ndarray
     kind: np.ndarray
     labels: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class XLayout:
+    """Where each block of the NLP variables sits in x.
+
+    ``x = [vec(C_free) (n_free·n, column j = coordinate j), T (if free), z (n_z),
+    epigraph (n_epigraph)]``; ``y = [z, epigraph]`` is what the per-sample model sees.
+
+    Attributes:
+        n: coordinates.
+        n_free: free control points per coordinate.
+        free_T: True if the duration T (s) is a variable.
+        n_z: design variables (each divided by its nominal size).
+        n_epigraph: epigraph variables, one per peak criterion.
+    """
+
+    n: int
+    n_free: int
+    free_T: bool
+    n_z: int
+    n_epigraph: int
+
+    @property
+    def ctrl(self) -> slice:
+        return slice(0, self.n_free * self.n)
+
+    @property
+    def T(self) -> slice:
+        return slice(self.ctrl.stop, self.ctrl.stop + int(self.free_T))
+
+    @property
+    def z(self) -> slice:
+        return slice(self.T.stop, self.T.stop + self.n_z)
+
+    @property
+    def epigraph(self) -> slice:
+        return slice(self.z.stop, self.z.stop + self.n_epigraph)
+
+    @property
+    def y(self) -> slice:
+        return slice(self.z.start, self.epigraph.stop)
+
+    @property
+    def size(self) -> int:
+        return self.epigraph.stop
+
+
+@dataclass(frozen=True)
+class PLayout:
+    """Where each block of the NLP parameters sits in P.
+
+    ``P = [p (n_p), vec(R) (n_cond·n, R[c, j] = condition c of coordinate j), T (if
+    fixed)]``.
+
+    Attributes:
+        n: coordinates.
+        n_p: values of the signals' input ``p``.
+        n_cond: boundary conditions per coordinate.
+        free_T: True if the duration is a variable (then not in P).
+    """
+
+    n: int
+    n_p: int
+    n_cond: int
+    free_T: bool
+
+    @property
+    def p(self) -> slice:
+        return slice(0, self.n_p)
+
+    @property
+    def bc(self) -> slice:
+        return slice(self.n_p, self.n_p + self.n_cond * self.n)
+
+    @property
+    def T(self) -> slice:
+        return slice(self.bc.stop, self.bc.stop + int(not self.free_T))
+
+    @property
+    def size(self) -> int:
+        return self.T.stop
+
+
+@dataclass(frozen=True)
+class GLayout:
+    """Where each block of the NLP constraints sits in g.
+
+    ``g = [eliminated control points (n_head), per-sample rows (r·n_constrained, sample
+    after sample), peak rows (e·n_samples, sample after sample), design rows
+    (n_design)]``.
+
+    Attributes:
+        n_head: eliminated control point rows (0 unless they depend on x).
+        r: signal-constraint rows per constrained sample.
+        n_constrained: constrained samples.
+        e: peak (epigraph) rows per sample.
+        n_samples: samples.
+        n_design: design-constraint rows.
+    """
+
+    n_head: int
+    r: int
+    n_constrained: int
+    e: int
+    n_samples: int
+    n_design: int
+
+    @property
+    def head(self) -> slice:
+        return slice(0, self.n_head)
+
+    @property
+    def signal(self) -> slice:
+        return slice(self.n_head, self.n_head + self.r * self.n_constrained)
+
+    @property
+    def peak(self) -> slice:
+        return slice(self.signal.stop, self.signal.stop + self.e * self.n_samples)
+
+    @property
+    def design(self) -> slice:
+        return slice(self.peak.stop, self.peak.stop + self.n_design)
+
+    @property
+    def size(self) -> int:
+        return self.design.stop
 
 
 @dataclass
@@ -84,6 +230,10 @@ class CompiledProblem:
     Attributes:
         problem: the problem it was built from.
         spline: the trajectory parametrisation.
+        x_layout: where the variables sit in x.
+        p_layout: where the parameters sit in P.
+        g_layout: where the constraints sit in g.
+        rows: what each row of g is.
         build_time_s: wall time of :func:`build`, s.
     """
 
@@ -94,12 +244,9 @@ class CompiledProblem:
     probe: ca.Function
     s: np.ndarray
     w: np.ndarray
-    n_p: int
-    n_cond: int
-    free_T: bool
-    n_z: int
-    n_u: int
-    dep_in_g: bool
+    x_layout: XLayout
+    p_layout: PLayout
+    g_layout: GLayout
     rows: RowInfo
     lbg: np.ndarray
     ubg: np.ndarray
@@ -114,7 +261,6 @@ class CompiledProblem:
     jit: bool
     fixed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     mode: str = "structured"
-    r_rows: int = 0
     design_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
     derivative_options: dict[str, Any] = field(default_factory=dict, repr=False)
     baked: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -131,23 +277,41 @@ class CompiledProblem:
 
     @property
     def n_free(self) -> int:
-        return self.spline.num_free_control_points()
+        return self.x_layout.n_free
 
     @property
     def nx(self) -> int:
-        return self.n_free * self.n + int(self.free_T) + self.n_z + self.n_u
+        return self.x_layout.size
+
+    @property
+    def n_p(self) -> int:
+        return self.p_layout.n_p
+
+    @property
+    def n_cond(self) -> int:
+        return self.p_layout.n_cond
+
+    @property
+    def free_T(self) -> bool:
+        return self.x_layout.free_T
+
+    @property
+    def n_z(self) -> int:
+        return self.x_layout.n_z
+
+    @property
+    def n_epigraph(self) -> int:
+        return self.x_layout.n_epigraph
+
+    @property
+    def dep_in_g(self) -> bool:
+        """True if the eliminated control points are rows of g (they depend on x)."""
+        return self.g_layout.n_head > 0
 
     @property
     def n_per_sample(self) -> int:
         """Signal-constraint rows per constrained sample (r)."""
-        return self.r_rows
-
-    def x_slices(self) -> dict[str, slice]:
-        k = self.n_free * self.n
-        T = slice(k, k + int(self.free_T))
-        z = slice(T.stop, T.stop + self.n_z)
-        u = slice(z.stop, z.stop + self.n_u)
-        return {"ctrl": slice(0, k), "T": T, "z": z, "u": u}
+        return self.g_layout.r
 
     # --- numbers for one solve --------------------------------------------------------
     def parameter_values(self, parameters: Any = None) -> np.ndarray:
@@ -258,22 +422,22 @@ class CompiledProblem:
                 raise InputError(f"boundary: {advice}")
         bc_vec = np.array([values[key] for key in self.spline.conditions]).reshape(-1, self.n)
         P = np.concatenate([p, bc_vec.T.reshape(-1), [dur.value] if not self.free_T else []])
-        sl = self.x_slices()
+        xl = self.x_layout
         lbx = np.full(self.nx, -np.inf)
         ubx = np.full(self.nx, np.inf)
-        lbx[sl["ctrl"]] = np.repeat(lo, self.n_free)
-        ubx[sl["ctrl"]] = np.repeat(hi, self.n_free)
+        lbx[xl.ctrl] = np.repeat(lo, self.n_free)
+        ubx[xl.ctrl] = np.repeat(hi, self.n_free)
         if self.free_T:
-            lbx[sl["T"]], ubx[sl["T"]] = dur.lower, dur.upper
+            lbx[xl.T], ubx[xl.T] = dur.lower, dur.upper
         for i, d in enumerate(pr.design):
-            k = sl["z"].start + i
+            k = xl.z.start + i
             lbx[k], ubx[k] = d.lower / d.nominal, d.upper / d.nominal
-        lbx[sl["u"]] = 0.0
+        lbx[xl.epigraph] = 0.0
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         if self.dep_in_g:
             nd = len(dep)
-            lbg[: nd * self.n] = np.repeat(lo, nd)
-            ubg[: nd * self.n] = np.repeat(hi, nd)
+            lbg[self.g_layout.head] = np.repeat(lo, nd)
+            ubg[self.g_layout.head] = np.repeat(hi, nd)
         out = {"p": P, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "T0": dur.value,
                "bc": values, "duration": dur}
         if default:
@@ -284,22 +448,26 @@ class CompiledProblem:
     # --- decoding x -------------------------------------------------------------------
     def decode(self, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """Full control points (m + 3, n), duration T (s) and design values (n_z,) from x."""
-        sl = self.x_slices()
-        free = np.asarray(x[sl["ctrl"]]).reshape(self.n, self.n_free).T
-        T = float(x[sl["T"]][0]) if self.free_T else float(P[-1])
-        bc = P[self.n_p : self.n_p + self.n_cond * self.n].reshape(self.n, self.n_cond).T
+        xl = self.x_layout
+        free = np.asarray(x[xl.ctrl]).reshape(self.n, self.n_free).T
+        T = float(x[xl.T][0]) if self.free_T else float(P[-1])
+        bc = P[self.p_layout.bc].reshape(self.n, self.n_cond).T
         powers = np.array([T**k for _, k in self.spline.conditions]).reshape(-1, 1)
         C = self.spline.control_points(free, bc * powers)
-        return C, T, np.asarray(x[sl["z"]], dtype=float) * self.design_scale
+        return C, T, np.asarray(x[xl.z], dtype=float) * self.design_scale
 
-    def encode(self, free: np.ndarray, T: float, z: Any = None, u: Any = None) -> np.ndarray:
-        """x from free control points (n_free, n), T, design values and epigraph values."""
+    def encode(
+        self, free: np.ndarray, T: float, z: Any = None, epigraph: Any = None
+    ) -> np.ndarray:
+        """x from free control points (n_free, n), T (s), design values (n_z,) and
+        epigraph values (n_epigraph,; default zeros)."""
         parts = [np.asarray(free, dtype=float).T.reshape(-1)]
         if self.free_T:
             parts.append(np.array([T], dtype=float))
         parts.append(np.zeros(self.n_z) if z is None
                      else np.asarray(z, dtype=float) / self.design_scale)
-        parts.append(np.zeros(self.n_u) if u is None else np.asarray(u, dtype=float))
+        parts.append(np.zeros(self.n_epigraph) if epigraph is None
+                     else np.asarray(epigraph, dtype=float))
         return np.concatenate(parts)
 
     def evaluate(self, x: np.ndarray, P: np.ndarray, s: np.ndarray | None = None) -> dict[str, Any]:
@@ -314,8 +482,7 @@ class CompiledProblem:
         B = self._basis(s)
         Q, Qd, Qdd, Qddd = (B[k] @ C / T**k for k in range(4))
         probe: Any = self._probe(len(s))
-        sl = self.x_slices()
-        y = np.concatenate([x[sl["z"]], x[sl["u"]]])
+        y = np.array(x[self.x_layout.y], dtype=float)  # a contiguous copy, for the buffer
         # Zero-copy call: a (N, k) C-ordered array is CasADi's (k, N) column-major matrix.
         inputs = [np.ascontiguousarray(a) for a in (Q, Qd, Qdd, Qddd, s * T)]
         inputs += [np.ascontiguousarray(P[: self.n_p], dtype=float), y]
@@ -454,17 +621,98 @@ def build(
     if mode not in ("structured", "expand", "mx"):
         raise InputError(f"mode: must be 'structured', 'expand' or 'mx', got {mode!r}")
     problem.check()
+    spline = SplineParametrisation.create(problem.n, problem.segments, problem.boundary)
+    criteria = problem.criteria_list()
+    s_pts, w_pts = sample_points(problem)
+    model = _sample_model(problem, criteria)
+    x_layout = XLayout(problem.n, spline.num_free_control_points(), problem.duration.is_free,
+                       len(problem.design), len(model.peak_criteria))
+    p_layout = PLayout(problem.n, model.n_p, len(spline.conditions), problem.duration.is_free)
+    sym: Any = ca.SX if mode == "expand" else ca.MX
+    nlp = _control_points(spline, x_layout, p_layout, sym)
+    f_global = _objective_outside_samples(criteria, model.peak_criteria, nlp, spline, sym)
+    rows = _constraint_rows(problem, model, spline, nlp, len(s_pts), sym)
+    nlp_function, derivative_options, probes = _derivatives(
+        problem, model, spline, nlp, rows, f_global, s_pts, w_pts, mode, jit
+    )
+    ipopt = {**DEFAULT_IPOPT, **(ipopt_options or {})}
+    options = _solver_options(ipopt, expand=mode == "expand", jit=jit and mode != "structured")
+    options.update(derivative_options)
+    solver = ca.nlpsol("nlp", "ipopt", nlp_function, options)
+    compiled = CompiledProblem(
+        problem=problem, spline=spline, solver=solver, nlp_function=nlp_function,
+        probe=model.probe, s=s_pts, w=w_pts, x_layout=x_layout, p_layout=p_layout,
+        g_layout=rows.layout, rows=rows.info, lbg=rows.lbg, ubg=rows.ubg,
+        signal_layout=model.signal_layout, integrand_names=model.integrand_names,
+        peak_rows=model.peak_rows,
+        peak_weights=np.array([c.weight for c in model.peak_criteria]),
+        criteria=criteria, build_time_s=0.0, ipopt_options=ipopt, expand=mode == "expand",
+        jit=jit, fixed=model.fixed, baked=model.baked, mode=mode,
+        derivative_options=derivative_options, _probes=probes,
+        design_scale=model.design_scale,
+    )
+    compiled.build_time_s = time.perf_counter() - t_start
+    return compiled
+
+
+# --- the steps of build ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _SampleModel:
+    """The per-sample model (one SX function of one sample) and what its outputs are.
+
+    Attributes:
+        function: ``(q, qd, qdd, qddd (n,), t, p (n_p), y (n_z + n_epigraph)) ->
+            (L (integrands), G (r), E (e))``.
+        probe: the same inputs -> ``(signals (stacked), L, G, E)``.
+        n_p: size of the signals' input ``p``.
+        fixed: (n_p,) the parameters baked in as constants.
+        baked: (n_p,) their values (zeros when none is fixed).
+        design_scale: (n_z,) nominal size of each design variable.
+        signal_layout: (name, size) of each signal in the probe's stack.
+        integrand_names: criteria with an integrand, in the order of L.
+        weights: their weights.
+        constraint_labels: one per signal constraint.
+        row_constraint: (r,) index into ``constraint_labels`` of each row of G.
+        lower, upper: (r,) bounds of the rows of G.
+        peak_criteria: criteria with a peak (an epigraph variable each).
+        peak_rows: rows of E of each peak criterion (together e).
+    """
+
+    function: ca.Function
+    probe: ca.Function
+    n_p: int
+    fixed: np.ndarray
+    baked: np.ndarray
+    design_scale: np.ndarray
+    signal_layout: tuple[tuple[str, int], ...]
+    integrand_names: tuple[str, ...]
+    weights: tuple[float, ...]
+    constraint_labels: tuple[str, ...]
+    row_constraint: tuple[int, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    peak_criteria: tuple[Criterion, ...]
+    peak_rows: tuple[int, ...]
+
+    @property
+    def r(self) -> int:
+        return len(self.row_constraint)
+
+    @property
+    def e(self) -> int:
+        return sum(self.peak_rows)
+
+
+def _sample_model(problem: Problem, criteria: tuple[Criterion, ...]) -> _SampleModel:
+    """The per-sample model: the signals, the criteria's integrands, the signal
+    constraints and the peak criteria's epigraph rows of one sample, as SX functions."""
     n = problem.n
     names_z = tuple(d.name for d in problem.design)
     n_z = len(names_z)
     sizes = check_signals_function(problem.signals, n, n_z)
     n_p = sizes.get("p", 0)
-    spline = SplineParametrisation.create(n, problem.segments, problem.boundary)
-    criteria = problem.criteria_list()
-    s_pts, w_pts = sample_points(problem)
-    N = len(s_pts)
-
-    # --- the per-sample model, one SX function --------------------------------------
     q, qd, qdd, qddd = (ca.SX.sym(k, n) for k in ("q", "qd", "qdd", "qddd"))
     t = ca.SX.sym("t")
     p = ca.SX.sym("p", n_p)
@@ -477,13 +725,12 @@ def build(
         p_model = ca.vertcat(*[ca.SX(p_baked[i]) if fixed[i] else p[i] for i in range(n_p)])
     else:
         p_model = p
-    peak_criteria = [c for c in criteria if type(c).peak is not Criterion.peak]
-    n_u = len(peak_criteria)
-    y = ca.SX.sym("y", n_z + n_u)
+    peak_criteria = tuple(c for c in criteria if type(c).peak is not Criterion.peak)
+    y = ca.SX.sym("y", n_z + len(peak_criteria))
     # Design variables enter the NLP divided by their nominal size (IPOPT scales f and g
     # but not x; a stiffness of 1e4 N/m beside angles of 1 rad would stall it).
     design_scale = np.array([d.nominal for d in problem.design], dtype=float)
-    z, u = (y[:n_z] * ca.DM(design_scale) if n_z else y[:0]), y[n_z:]
+    z, epigraph = (y[:n_z] * ca.DM(design_scale) if n_z else y[:0]), y[n_z:]
     call = {"q": q, "qd": qd, "qdd": qdd}
     if "p" in sizes:
         call["p"] = p_model
@@ -506,7 +753,7 @@ def build(
     L = ca.vertcat(*integrands) if integrands else ca.SX(0, 1)
 
     g_rows, lo_rows, hi_rows, labels = [], [], [], []
-    per_sample_label = []
+    row_constraint: list[int] = []
     for con in problem.signal_constraints():
         expr = ca.vec(ca.SX(con.expression(s)))
         lo_c, hi_c = con.bounds(expr.numel())
@@ -514,14 +761,13 @@ def build(
         lo_rows.append(lo_c)
         hi_rows.append(hi_c)
         labels.append(con.label)
-        per_sample_label += [len(labels) - 1] * expr.numel()
+        row_constraint += [len(labels) - 1] * expr.numel()
     G = ca.vertcat(*g_rows) if g_rows else ca.SX(0, 1)
-    r = G.numel()
 
     e_rows, peak_rows = [], []
     for k, c in enumerate(peak_criteria):
         expr = ca.vec(ca.SX(c.peak(s)))
-        e_rows.append(expr - u[k])
+        e_rows.append(expr - epigraph[k])
         peak_rows.append(expr.numel())
     E = ca.vertcat(*e_rows) if e_rows else ca.SX(0, 1)
 
@@ -529,149 +775,233 @@ def build(
     stack = ca.vertcat(*[ca.vec(ca.SX(v)) for v in outputs.values()])
     inputs = [q, qd, qdd, qddd, t, p, y]
     in_names = ["q", "qd", "qdd", "qddd", "t", "p", "y"]
-    sample_fn = ca.Function("sample", inputs, [L, G, E], in_names, ["L", "G", "E"])
+    function = ca.Function("sample", inputs, [L, G, E], in_names, ["L", "G", "E"])
     probe = ca.Function("probe", inputs, [stack, L, G, E], in_names, ["signals", "L", "G", "E"])
+    return _SampleModel(
+        function=function, probe=probe, n_p=n_p, fixed=fixed, baked=p_baked,
+        design_scale=design_scale, signal_layout=signal_layout,
+        integrand_names=tuple(integrand_names), weights=tuple(weights),
+        constraint_labels=tuple(labels), row_constraint=tuple(row_constraint),
+        lower=_concatenated(lo_rows), upper=_concatenated(hi_rows),
+        peak_criteria=peak_criteria, peak_rows=tuple(peak_rows),
+    )
 
-    # --- the NLP -----------------------------------------------------------------------
-    structured = mode == "structured"
-    sym: Any = ca.MX if structured else (ca.SX if mode == "expand" else ca.MX)
-    n_free = spline.num_free_control_points()
-    n_cond = len(spline.conditions)
-    free_T = problem.duration.is_free
-    nx = n_free * n + int(free_T) + n_z + n_u
-    X: Any = sym.sym("x", nx)
-    P: Any = sym.sym("P", n_p + n_cond * n + int(not free_T))
-    k0 = n_free * n
-    free = ca.reshape(X[:k0], n_free, n)
-    T = X[k0] if free_T else P[-1]
-    y_x = X[k0 + int(free_T) :]
-    R = ca.reshape(P[n_p : n_p + n_cond * n], n_cond, n)
+
+@dataclass(frozen=True)
+class _Symbols:
+    """The NLP's symbols and the control points they give.
+
+    Attributes:
+        X: (n_x,) the variables; P: (n_P,) the parameters (SX or MX).
+        C: (m + 3, n) all control points, ``C = Z C_free + W (R ∘ T^order)``.
+        T: the duration, s (an entry of X if free, else of P).
+        y: (n_z + n_epigraph,) design (scaled) and epigraph variables.
+        x_layout, p_layout: where the blocks sit in X and P.
+    """
+
+    X: Any
+    P: Any
+    C: Any
+    T: Any
+    y: Any
+    x_layout: XLayout
+    p_layout: PLayout
+
+
+def _control_points(
+    spline: SplineParametrisation, x_layout: XLayout, p_layout: PLayout, sym: Any
+) -> _Symbols:
+    """The NLP's variables and parameters, and the control points as their function."""
+    n = x_layout.n
+    X: Any = sym.sym("x", x_layout.size)
+    P: Any = sym.sym("P", p_layout.size)
+    free = ca.reshape(X[x_layout.ctrl], x_layout.n_free, n)
+    T = X[x_layout.T.start] if x_layout.free_T else P[-1]
+    R = ca.reshape(P[p_layout.bc], p_layout.n_cond, n)
     Z, W = spline.elimination()
-    if n_cond:
+    if p_layout.n_cond:
         scale = ca.vertcat(*[T**order for _, order in spline.conditions])
         C = ca.mtimes(Z, free) + ca.mtimes(W, R * ca.repmat(scale, 1, n))
     else:
         C = ca.mtimes(Z, free)
+    return _Symbols(X, P, C, T, X[x_layout.y.start :], x_layout, p_layout)
 
-    # Terms outside the samples: epigraph variables, closed-form spline terms.
+
+def _objective_outside_samples(
+    criteria: tuple[Criterion, ...],
+    peak_criteria: tuple[Criterion, ...],
+    nlp: _Symbols,
+    spline: SplineParametrisation,
+    sym: Any,
+) -> Any:
+    """Terms of f outside the samples: the weighted epigraph variables, and the
+    criteria's closed-form spline terms."""
     f_global: Any = sym(0)
-    u_x: Any = X[nx - n_u :] if n_u else None
+    epigraph: Any = nlp.X[nlp.x_layout.epigraph.start :] if peak_criteria else None
     for k, c in enumerate(peak_criteria):
-        f_global = f_global + c.weight * u_x[k]
+        f_global = f_global + c.weight * epigraph[k]
     for c in criteria:
-        term = c.spline_term(C, T, spline.spline)
+        term = c.spline_term(nlp.C, nlp.T, spline.spline)
         if term is not None:
             f_global = f_global + c.weight * term
+    return f_global
 
+
+@dataclass(frozen=True)
+class _Rows:
+    """The rows of g outside the samples' model, and what every row of g is.
+
+    Attributes:
+        head: the eliminated control points' rows (symbolic, ``layout.n_head``).
+        tail: the design constraints' rows (symbolic, ``layout.n_design``).
+        chosen: (n_constrained,) the samples where the signal constraints are imposed.
+        layout: where each block sits in g.
+        info: label, sample and kind of each row.
+        lbg, ubg: (n_g,) default bounds (the head's are set per solve).
+    """
+
+    head: Any
+    tail: Any
+    chosen: np.ndarray
+    layout: GLayout
+    info: RowInfo
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+def _constraint_rows(
+    problem: Problem,
+    model: _SampleModel,
+    spline: SplineParametrisation,
+    nlp: _Symbols,
+    N: int,
+    sym: Any,
+) -> _Rows:
+    """The constraint rows of g in their order (see :class:`GLayout`): their labels,
+    samples, kinds and default bounds; the eliminated control points' and the design
+    constraints' rows as expressions of X and P."""
+    n = problem.n
+    n_z = nlp.x_layout.n_z
+    Z, _ = spline.elimination()
     dep = spline.dependent_indices()
-    dep_in_g = bool(len(dep)) and (free_T or bool(np.any(Z[dep] != 0)))
+    dep_in_g = bool(len(dep)) and (nlp.x_layout.free_T or bool(np.any(Z[dep] != 0)))
     row_label: list[np.ndarray] = []
     row_sample: list[np.ndarray] = []
     row_kind: list[np.ndarray] = []
-    all_labels = list(labels)
+    all_labels = list(model.constraint_labels)
     lbg_parts: list[np.ndarray] = []
     ubg_parts: list[np.ndarray] = []
     coord = problem.coordinate_names()
-    g_head: Any = sym(0, 1)
+
+    def add(labels: np.ndarray, samples: np.ndarray, kind: RowKind, lo: np.ndarray,
+            hi: np.ndarray) -> None:
+        row_label.append(labels)
+        row_sample.append(samples)
+        row_kind.append(np.full(len(labels), int(kind)))
+        lbg_parts.append(lo)
+        ubg_parts.append(hi)
+
+    head: Any = sym(0, 1)
     if dep_in_g:
-        g_head = ca.vec(C[dep.tolist(), :])
-        for j in range(n):
-            for k_dep in dep:
-                all_labels.append(f"{coord[j]} range (control point {k_dep})")
-                row_label.append(np.array([len(all_labels) - 1]))
-                row_sample.append(np.array([-1]))
-                row_kind.append(np.array([0]))
-        lbg_parts.append(np.full(len(dep) * n, -np.inf))
-        ubg_parts.append(np.full(len(dep) * n, np.inf))
+        head = ca.vec(nlp.C[dep.tolist(), :])
+        first = len(all_labels)
+        all_labels += [f"{coord[j]} range (control point {k_dep})"
+                       for j in range(n) for k_dep in dep]
+        add(np.arange(first, len(all_labels)), np.full(len(dep) * n, -1),
+            RowKind.CONTROL_POINT, np.full(len(dep) * n, -np.inf), np.full(len(dep) * n, np.inf))
     chosen = constraint_samples(problem, N)
     Nc = len(chosen)
+    r, e = model.r, model.e
     if r:
-        row_label.append(np.tile(np.array(per_sample_label), Nc))
-        row_sample.append(np.repeat(chosen, r))
-        row_kind.append(np.ones(r * Nc, dtype=int))
-        lbg_parts.append(np.tile(np.concatenate(lo_rows), Nc))
-        ubg_parts.append(np.tile(np.concatenate(hi_rows), Nc))
-    e = E.numel()
+        add(np.tile(np.array(model.row_constraint), Nc), np.repeat(chosen, r), RowKind.SIGNAL,
+            np.tile(model.lower, Nc), np.tile(model.upper, Nc))
     if e:
-        peak_labels = []
-        for k, c in enumerate(peak_criteria):
+        peak_labels: list[int] = []
+        for k, c in enumerate(model.peak_criteria):
             all_labels.append(f"{c.name} epigraph")
-            peak_labels += [len(all_labels) - 1] * peak_rows[k]
-        row_label.append(np.tile(np.array(peak_labels), N))
-        row_sample.append(np.repeat(np.arange(N), e))
-        row_kind.append(np.full(e * N, 2))
-        lbg_parts.append(np.full(e * N, -np.inf))
-        ubg_parts.append(np.zeros(e * N))
-    g_tail_parts = []
+            peak_labels += [len(all_labels) - 1] * model.peak_rows[k]
+        add(np.tile(np.array(peak_labels), N), np.repeat(np.arange(N), e), RowKind.PEAK,
+            np.full(e * N, -np.inf), np.zeros(e * N))
+    tail_parts = []
+    names_z = [d.name for d in problem.design]
     for dcon in problem.design_constraints():
-        z_x = y_x[:n_z] * ca.DM(design_scale) if n_z else y_x[:0]
+        z_x = nlp.y[:n_z] * ca.DM(model.design_scale) if n_z else nlp.y[:0]
         dvals: dict[str, Any] = {nm: z_x[i] for i, nm in enumerate(names_z)}
         dvals["z"] = z_x
-        dvals["p"] = P[:n_p]
-        dvals["T"] = T
+        dvals["p"] = nlp.P[: model.n_p]
+        dvals["T"] = nlp.T
         dexpr: Any = ca.vec(dcon.expression(dvals))
         lo_c, hi_c = dcon.bounds(dexpr.numel())
-        g_tail_parts.append(dexpr)
+        tail_parts.append(dexpr)
         all_labels.append(dcon.label)
-        row_label.append(np.full(dexpr.numel(), len(all_labels) - 1))
-        row_sample.append(np.full(dexpr.numel(), -1))
-        row_kind.append(np.full(dexpr.numel(), 3))
-        lbg_parts.append(lo_c)
-        ubg_parts.append(hi_c)
-    g_tail = ca.vertcat(*g_tail_parts) if g_tail_parts else sym(0, 1)
+        add(np.full(dexpr.numel(), len(all_labels) - 1), np.full(dexpr.numel(), -1),
+            RowKind.DESIGN, lo_c, hi_c)
+    tail = ca.vertcat(*tail_parts) if tail_parts else sym(0, 1)
+    layout = GLayout(n_head=len(dep) * n if dep_in_g else 0, r=r, n_constrained=Nc, e=e,
+                     n_samples=N, n_design=int(tail.numel()))
+    info = RowInfo(_concatenated(row_label, int), _concatenated(row_sample, int),
+                   _concatenated(row_kind, int), tuple(all_labels))
+    assert len(info.kind) == layout.size, "rows and layout disagree"
+    return _Rows(head, tail, chosen, layout, info, _concatenated(lbg_parts),
+                 _concatenated(ubg_parts))
 
-    derivative_options: dict[str, Any] = {}
-    probes: dict[int, ca.Function] = {}
-    if structured:
-        local = local_sample_functions(sample_fn, spline, s_pts, n_z + n_u, n_p, free_T,
-                                       np.asarray(weights, dtype=float))
-        asm = assembly(local, spline, free_T, n_z + n_u)
-        per_sample = map_samples(local, asm)
-        counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1)))
-        maps = [_mapped_probe(probe, k) for k in counts]
-        if jit:  # the loops over the samples as C (cached on disk); the glue stays MX
-            compiled_fns = compile_functions([*per_sample, *maps], "sitstand_nlp")
-            per_sample = compiled_fns[: len(per_sample)]
-            probes = dict(zip(counts, compiled_fns[len(per_sample) :]))
-        xi = ca.vertcat(ca.vec(C), T if free_T else sym(0, 1), y_x)
-        nlp_function, grad_f, jac_g, hess_l = structured_functions(
-            local, per_sample, asm, X, P, xi, n_p, T if not free_T else sym(1.0), s_pts,
-            w_pts, r, e, f_global, g_head, g_tail, chosen,
-        )
-        derivative_options = {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_l}
-    else:
+
+def _derivatives(
+    problem: Problem,
+    model: _SampleModel,
+    spline: SplineParametrisation,
+    nlp: _Symbols,
+    rows: _Rows,
+    f_global: Any,
+    s_pts: np.ndarray,
+    w_pts: np.ndarray,
+    mode: str,
+    jit: bool,
+) -> tuple[ca.Function, dict[str, Any], dict[int, ca.Function]]:
+    """The NLP function ``(x, p) -> (f, g)``, IPOPT's derivative options and the probes
+    over the sample counts ``evaluate`` uses (compiled ones; else built on first use).
+
+    Structured mode assembles the exact derivatives from the per-sample ones
+    (:mod:`sitstand.optimize.structured`); the other modes map the per-sample model over
+    the samples and leave the derivatives to CasADi.
+    """
+    X, P, C, T, y = nlp.X, nlp.P, nlp.C, nlp.T, nlp.y
+    free_T = nlp.x_layout.free_T
+    N = len(s_pts)
+    n_y = nlp.x_layout.n_z + nlp.x_layout.n_epigraph
+    r, e = model.r, model.e
+    if mode != "structured":
         Bs = spline.spline.basis_all(s_pts)
         Q = ca.mtimes(Bs[0], C).T
         Qd = ca.mtimes(Bs[1], C).T / T
         Qdd = ca.mtimes(Bs[2], C).T / T**2
         Qddd = ca.mtimes(Bs[3], C).T / T**3
         times = ca.DM(s_pts).T * T
-        mapped = sample_fn.map("samples", "serial", N, [5, 6], [])
-        Lm, Gm, Em = mapped(Q, Qd, Qdd, Qddd, times, P[:n_p], y_x)
+        mapped = model.function.map("samples", "serial", N, [5, 6], [])
+        Lm, Gm, Em = mapped(Q, Qd, Qdd, Qddd, times, P[: model.n_p], y)
         f: Any = f_global
-        if integrands:
-            f = f + T * ca.dot(ca.DM(weights), ca.mtimes(Lm, ca.DM(w_pts)))
-        g = ca.vertcat(g_head, ca.vec(Gm[:, chosen.tolist()]), ca.vec(Em), g_tail)
-        nlp_function = ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"])
-
-    def cat(parts: list[np.ndarray], dtype: Any = float) -> np.ndarray:
-        return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)
-
-    rows = RowInfo(cat(row_label, int), cat(row_sample, int), cat(row_kind, int),
-                   tuple(all_labels))
-    ipopt = {**DEFAULT_IPOPT, **(ipopt_options or {})}
-    options = _solver_options(ipopt, expand=mode == "expand", jit=jit and mode != "structured")
-    options.update(derivative_options)
-    solver = ca.nlpsol("nlp", "ipopt", nlp_function, options)
-    compiled = CompiledProblem(
-        problem=problem, spline=spline, solver=solver, nlp_function=nlp_function, probe=probe,
-        s=s_pts, w=w_pts, n_p=n_p, n_cond=n_cond, free_T=free_T, n_z=n_z, n_u=n_u,
-        dep_in_g=dep_in_g, rows=rows, lbg=cat(lbg_parts), ubg=cat(ubg_parts),
-        signal_layout=signal_layout, integrand_names=tuple(integrand_names),
-        peak_rows=tuple(peak_rows), peak_weights=np.array([c.weight for c in peak_criteria]),
-        criteria=criteria, build_time_s=0.0, ipopt_options=ipopt, expand=mode == "expand",
-        jit=jit, fixed=fixed, baked=p_baked, mode=mode, derivative_options=derivative_options,
-        _probes=probes, design_scale=design_scale, r_rows=r,
+        if model.integrand_names:
+            f = f + T * ca.dot(ca.DM(list(model.weights)), ca.mtimes(Lm, ca.DM(w_pts)))
+        g = ca.vertcat(rows.head, ca.vec(Gm[:, rows.chosen.tolist()]), ca.vec(Em), rows.tail)
+        return ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"]), {}, {}
+    local = local_sample_functions(model.function, spline, s_pts, n_y, model.n_p, free_T,
+                                   np.asarray(model.weights, dtype=float))
+    asm = assembly(local, spline, free_T, n_y)
+    per_sample = map_samples(local, asm)
+    counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1)))
+    probes: dict[int, ca.Function] = {}
+    if jit:  # the loops over the samples as C (cached on disk); the glue stays MX
+        maps = [_mapped_probe(model.probe, k) for k in counts]
+        compiled_fns = compile_functions([*per_sample, *maps], "sitstand_nlp")
+        per_sample = compiled_fns[: len(per_sample)]
+        probes = dict(zip(counts, compiled_fns[len(per_sample) :]))
+    xi = ca.vertcat(ca.vec(C), T if free_T else ca.MX(0, 1), y)
+    nlp_function, grad_f, jac_g, hess_l = structured_functions(
+        local, per_sample, asm, X, P, xi, model.n_p, T if not free_T else ca.MX(1.0), s_pts,
+        w_pts, r, e, f_global, rows.head, rows.tail, rows.chosen,
     )
-    compiled.build_time_s = time.perf_counter() - t_start
-    return compiled
+    return nlp_function, {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_l}, probes
+
+
+def _concatenated(parts: list[Any], dtype: Any = float) -> np.ndarray:
+    return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)

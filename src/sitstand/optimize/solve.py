@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from sitstand.errors import InputError
+from sitstand.optimize.nlp import RowKind
 from sitstand.trajectory.bspline import BSplineTrajectory, ClampedCubicBSpline
 
 SUCCESS = ("solved", "acceptable")
@@ -156,13 +157,13 @@ def initial_x(compiled: Any, initial: Any, args: dict[str, Any]) -> np.ndarray:
     if x.shape != (compiled.nx,):
         raise InputError(f"initial: expected {compiled.nx} design values, got {x.size}")
     x = np.clip(x, args["lbx"], args["ubx"])
-    if compiled.n_u:  # epigraph variables start at the peaks of the starting motion
-        sl = compiled.x_slices()
-        x[sl["u"]] = 0.0
+    if compiled.n_epigraph:  # epigraph variables start at the peaks of the starting motion
+        epigraph = compiled.x_layout.epigraph
+        x[epigraph] = 0.0
         E = compiled.evaluate(x, args["p"])["E"]
         row = 0
         for k, size in enumerate(compiled.peak_rows):
-            x[sl["u"].start + k] = max(float(E[row : row + size].max()), 0.0) * 1.01 + 1e-6
+            x[epigraph.start + k] = max(float(E[row : row + size].max()), 0.0) * 1.01 + 1e-6
             row += size
     return x
 
@@ -219,7 +220,7 @@ def solve(
     x0 = initial_x(compiled, initial, args)
     lbg, ubg = args["lbg"], args["ubg"]
     rows = compiled.rows
-    per_sample = rows.kind == 1
+    per_sample = rows.kind == RowKind.SIGNAL
     r = compiled.n_per_sample
     margin_lo = np.zeros(int(per_sample.sum()))  # back-off of each per-sample row
     margin_hi = np.zeros_like(margin_lo)
@@ -310,7 +311,7 @@ def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str
     n_dense = pr.dense_factor * (pr.samples - 1) + 1
     s = np.linspace(0.0, 1.0, n_dense)
     r = compiled.n_per_sample
-    per = compiled.rows.kind == 1
+    per = compiled.rows.kind == RowKind.SIGNAL
     n_rows = int(per.sum())
     out: dict[str, Any] = {"violation": 0.0, "label": None, "time": None,
                            "dip_lo": np.zeros(n_rows), "dip_hi": np.zeros(n_rows)}

@@ -7,7 +7,7 @@ design variables. Here each sample's value, gradient, constraint Jacobian and La
 Hessian are taken with respect to exactly those *local* variables ``u_i`` (SX, small),
 mapped over the samples, and scattered into the derivatives with respect to
 
-    ξ = (vec(C) (n_c·n, all control points), T (if free), y = (z, u_epigraph))
+    ξ = (vec(C) (n_c·n, all control points), T (if free), y = (z, epigraph))
 
 by constant sparse matrices; the chain rule from ξ to the NLP variables x (the
 eliminated boundary conditions, ``C = Z C_free + W r(T)``) is a small MX expression:
@@ -34,7 +34,7 @@ from sitstand.trajectory.bspline import DEGREE, SplineParametrisation
 class SampleFunctions:
     """The per-sample SX functions (or their compiled equivalents), and where samples sit.
 
-    Inputs of every function: ``ul`` (n_u,) local variables (control points of the
+    Inputs of every function: ``ul`` (n_local,) local variables (control points of the
     span, column-major (4, n); then T if free; then y), ``b`` (16,) basis values
     (4 orders × 4 functions, row-major), ``s`` normalised time, ``wq`` quadrature weight
     times the criteria's weights' carrier, ``p`` parameters, ``T`` (fixed duration; unused
@@ -45,7 +45,7 @@ class SampleFunctions:
     gradient: Any
     jacobian: Any
     hessian: Any
-    n_u: int
+    n_local: int
     first: np.ndarray  # (N,) index of the first active control point of each sample
     b: np.ndarray  # (16, N)
 
@@ -119,10 +119,10 @@ class Assembly:
     one local block per span is scattered: 8 blocks instead of 100.
 
     Attributes:
-        idx: (n_u, N) ξ index of each local variable of each sample.
+        idx: (n_local, N) ξ index of each local variable of each sample.
         n_xi: size of ξ.
         groups: per span, the slice of its (consecutive) samples.
-        target: (n_u, G) index of each span's local variables in the target space (x
+        target: (n_local, G) index of each span's local variables in the target space (x
             itself when ``selection``, else ξ); −1 for a constant (an eliminated point).
         n_target: size of the target space.
         selection: True if ξ(x) is a constant 0/1 selection of x (fixed duration,
@@ -130,7 +130,7 @@ class Assembly:
             mere re-indexing and ``D``, its products and the second-order term vanish.
         K_grad, K_hess: sparse 0/1 summing matrices from the stacked local blocks to the
             target gradient (n_target) and Hessian (vec, n_target²).
-        sample_target: (n_u, N) target index of each sample's local variables (−1:
+        sample_target: (n_local, N) target index of each sample's local variables (−1:
             constant), for the constraint Jacobian.
     """
 
@@ -151,9 +151,9 @@ def assembly(
     n = spline.n
     nc = spline.num_control_points()
     N = len(functions.first)
-    n_u = functions.n_u
+    n_local = functions.n_local
     n_xi = nc * n + int(free_T) + n_y
-    idx = np.zeros((n_u, N), dtype=int)
+    idx = np.zeros((n_local, N), dtype=int)
     for i, k in enumerate(functions.first):
         local = [(k + a) + nc * j for j in range(n) for a in range(DEGREE + 1)]
         idx[:, i] = local + list(range(nc * n, n_xi))
@@ -185,16 +185,16 @@ def assembly(
     grad_rows, grad_cols, hess_rows, hess_cols = [], [], [], []
     for k in range(G):
         t = target[:, k]
-        for a in range(n_u):
+        for a in range(n_local):
             if t[a] >= 0:
                 grad_rows.append(t[a])
-                grad_cols.append(a + n_u * k)
-            for b in range(n_u):
+                grad_cols.append(a + n_local * k)
+            for b in range(n_local):
                 if t[a] >= 0 and t[b] >= 0:
                     hess_rows.append(t[a] + n_target * t[b])
-                    hess_cols.append(a + n_u * b + n_u * n_u * k)
-    K_grad = _summing_matrix(n_target, n_u * G, np.array(grad_rows), np.array(grad_cols))
-    K_hess = _summing_matrix(n_target**2, n_u * n_u * G, np.array(hess_rows),
+                    hess_cols.append(a + n_local * b + n_local * n_local * k)
+    K_grad = _summing_matrix(n_target, n_local * G, np.array(grad_rows), np.array(grad_cols))
+    K_hess = _summing_matrix(n_target**2, n_local * n_local * G, np.array(hess_rows),
                              np.array(hess_cols))
     return Assembly(idx, n_xi, groups, target, n_target, selection, K_grad, K_hess,
                     xi_to_target[idx])
@@ -211,23 +211,23 @@ def jacobian_sparsity(
 ) -> tuple[ca.Sparsity, np.ndarray, ca.Sparsity, np.ndarray]:
     """Sparsity of ∂G/∂target (r·N × n_target) and ∂E/∂target, and their nonzeros' sources.
 
-    The mapped per-sample Jacobian is a dense (r + e, n_u·N) block row; its column-major
+    The mapped per-sample Jacobian is a dense (r + e, n_local·N) block row; its column-major
     nonzeros are picked (constants dropped) into the column-major order of the sparse
     global Jacobians.
     """
-    n_u, N = targets.shape
+    n_local, N = targets.shape
     chosen = np.arange(N) if chosen is None else chosen
     out: list[Any] = []
     for lo, size, samples in ((0, r, chosen), (r, e, np.arange(N))):
         rows, cols, src = [], [], []
         for position, i in enumerate(samples):
-            for a in range(n_u):
+            for a in range(n_local):
                 if targets[a, i] < 0:
                     continue
                 for c in range(size):
                     rows.append(position * size + c)
                     cols.append(int(targets[a, i]))
-                    src.append((lo + c) + (r + e) * (a + n_u * i))
+                    src.append((lo + c) + (r + e) * (a + n_local * i))
         rows_a, cols_a, src_a = np.array(rows, int), np.array(cols, int), np.array(src, int)
         order = np.lexsort((rows_a, cols_a))
         sp = ca.Sparsity.triplet(size * len(samples), n_target, rows_a[order].tolist(),
@@ -317,8 +317,8 @@ def structured_functions(
     N = len(s_pts)
     chosen = np.arange(N) if chosen is None else np.asarray(chosen, dtype=int)
     Nc = len(chosen)
-    n_u = functions.n_u
-    U = ca.reshape(xi[asm.idx.reshape(-1, order="F").tolist()], n_u, N)
+    n_local = functions.n_local
+    U = ca.reshape(xi[asm.idx.reshape(-1, order="F").tolist()], n_local, N)
     Bm, Sm, Wm = ca.DM(functions.b), ca.DM(s_pts).T, ca.DM(w_pts).T
     pp = P[:n_p]
     phi, GE = value_m(U, Bm, Sm, Wm, pp, T_fixed)
