@@ -256,7 +256,7 @@ def parse_spec(
                 raise InputError(
                     f"{s}: {table}.{joint}: unknown joint (use {', '.join(HUMAN_JOINTS)})"
                 )
-            normal[table][joint] = _positive_number(v, f"{s}: {table}.{joint}")
+            normal[table][joint] = inputs.positive(v, f"{s}: {table}.{joint}")
 
     fixed = _flatten(data.get("set", {}), f"{s}: set")
     for key, value in fixed.items():
@@ -343,7 +343,7 @@ def _vary(table: Any, where: str, sampling: str) -> Vary:
         r = table["range"]
         if not isinstance(r, list) or len(r) != 2:
             raise InputError(f"{w}: range: must be [low, high]")
-        low, high = (_finite(x, f"{w}: range") for x in r)
+        low, high = (inputs.number(x, f"{w}: range") for x in r)
         if info.kind == "int" and not (float(low).is_integer() and float(high).is_integer()):
             raise InputError(f"{w}: range: must be whole numbers, got {r}")
         if not low < high:
@@ -572,15 +572,7 @@ def _check_type(info: KeyInfo, value: Any, where: str) -> None:
         if isinstance(value, bool) or not isinstance(value, int):
             raise InputError(f"{where}: must be an integer, got {value!r}")
     else:
-        _finite(value, where)
-
-
-def _finite(value: Any, where: str) -> float:
-    return inputs.number(value, where)
-
-
-def _positive_number(value: Any, where: str) -> float:
-    return inputs.positive(value, where)
+        inputs.number(value, where)
 
 
 def _flatten(table: Any, where: str, prefix: str = "") -> dict[str, Any]:

@@ -91,13 +91,13 @@ def load_model(name_or_path: str | Path) -> ModelFile:
 
 def parse_model(data: dict[str, Any], source: str = "model") -> ModelFile:
     """Build a chain from a parsed TOML mapping; ``source`` names it in errors."""
-    _known(data, TOP_KEYS | OPTIONAL_TOP, source)
+    inputs.known(data, TOP_KEYS | OPTIONAL_TOP, source)
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise InputError(f"{source}: name: missing or not a string")
     inputs.string(data.get("description", ""), f"{source}: description")
-    gravity = _bounded(_vector(data.get("gravity", [0.0, -9.81, 0.0]), 3, f"{source}: gravity"),
-                       MAX_GRAVITY, "m/s^2", f"{source}: gravity")
+    gravity = inputs.vector(data.get("gravity", [0.0, -9.81, 0.0]), 3, f"{source}: gravity")
+    _bounded(gravity, MAX_GRAVITY, "m/s^2", f"{source}: gravity")
     rows = data.get("joints")
     if not isinstance(rows, list) or not rows:
         raise InputError(f"{source}: joints: missing; a model needs at least one [[joints]] entry")
@@ -109,8 +109,10 @@ def parse_model(data: dict[str, Any], source: str = "model") -> ModelFile:
         end_data = data["end"]
         if not isinstance(end_data, dict):
             raise InputError(f"{source}: end: must be a table")
-        _known(end_data, END_KEYS, f"{source}: end")
-        end_values = {k: _number(end_data.get(k, 0.0), f"{source}: end.{k}") for k in END_KEYS}
+        inputs.known(end_data, END_KEYS, f"{source}: end")
+        end_values = {
+            k: inputs.number(end_data.get(k, 0.0), f"{source}: end.{k}") for k in END_KEYS
+        }
         _geometry(end_values, f"{source}: end", ".")
         end = EndFrame(**end_values)
     chain = Chain(name=name, joints=tuple(joints), gravity=gravity, end=end)
@@ -122,7 +124,7 @@ def parse_model(data: dict[str, Any], source: str = "model") -> ModelFile:
 def _joint(row: Any, where: str) -> Joint:
     if not isinstance(row, dict):
         raise InputError(f"{where}: must be a table")
-    _known(row, JOINT_KEYS, where)
+    inputs.known(row, JOINT_KEYS, where)
     name = row.get("name")
     if not isinstance(name, str) or not name:
         raise InputError(f"{where}: name: missing or not a string")
@@ -137,30 +139,32 @@ def _joint(row: Any, where: str) -> Joint:
     link_data = row.get("link")
     if not isinstance(link_data, dict):
         raise InputError(f"{where}: link: missing [joints.link] table")
-    _known(link_data, LINK_KEYS, f"{where}.link")
+    inputs.known(link_data, LINK_KEYS, f"{where}.link")
     for key in LINK_KEYS:
         if key not in link_data:
             raise InputError(f"{where}: link.{key}: missing")
-    mass = _number(link_data["mass"], f"{where}: link.mass")
+    mass = inputs.number(link_data["mass"], f"{where}: link.mass")
     if mass < 0:
         raise InputError(f"{where}: link.mass: must be >= 0, got {mass}")
     if mass > MAX_MASS_KG:
         raise InputError(f"{where}: link.mass: at most {MAX_MASS_KG:g} kg, got {mass:g}")
-    com = _bounded(_vector(link_data["com"], 3, f"{where}: link.com"), MAX_LENGTH_M, "m",
+    com = _bounded(inputs.vector(link_data["com"], 3, f"{where}: link.com"), MAX_LENGTH_M, "m",
                    f"{where}: link.com")
     raw = link_data["inertia"]
     if not (isinstance(raw, list) and len(raw) == 3
             and all(isinstance(r, list) and len(r) == 3 for r in raw)):
         raise InputError(f"{where}: link.inertia: must be a 3x3 matrix")
     inertia = np.array(
-        [[_number(v, f"{where}: link.inertia") for v in r] for r in link_data["inertia"]]
+        [[inputs.number(v, f"{where}: link.inertia") for v in r] for r in link_data["inertia"]]
     )
     _bounded(inertia, MAX_INERTIA_KGM2, "kg m^2", f"{where}: link.inertia")
     if not np.allclose(inertia, inertia.T, atol=1e-12):
         raise InputError(f"{where}: link.inertia: not symmetric")
     if np.linalg.eigvalsh(inertia).min() < -1e-12:
         raise InputError(f"{where}: link.inertia: not positive semi-definite")
-    values = {k: _number(row.get(k, 0.0), f"{where}: {k}") for k in ("alpha", "a", "d", "theta")}
+    values = {
+        k: inputs.number(row.get(k, 0.0), f"{where}: {k}") for k in ("alpha", "a", "d", "theta")
+    }
     _geometry(values, where)
     return Joint(name=name, type=joint_type, link=Link(mass, com, inertia), **values)
 
@@ -180,18 +184,6 @@ def _geometry(values: dict[str, float], where: str, sep: str = ": ") -> None:
             raise InputError(
                 f"{where}{sep}{key}: must be within ±{limit:.4g} {unit}, got {value:g}"
             )
-
-
-def _known(table: dict[str, Any], allowed: set[str], where: str) -> None:
-    inputs.known(table, allowed, where)
-
-
-def _number(value: Any, where: str) -> float:
-    return inputs.number(value, where)
-
-
-def _vector(value: Any, size: int, where: str) -> np.ndarray:
-    return inputs.vector(value, size, where)
 
 
 def dump_model(chain: Chain) -> str:
