@@ -12,6 +12,8 @@ import pytest
 from sitstand.errors import InputError
 from sitstand.scenarios.model import structure_key
 from sitstand.scenarios.scenario import (
+    Device,
+    file_keys,
     load_scenario,
     load_subject_file,
     parse_scenario,
@@ -77,6 +79,15 @@ def test_device_errors() -> None:
         parse_scenario(tomllib.loads(text.replace('force = "push"', 'force = "magic"')), "x")
     with pytest.raises(InputError, match="device: only for model"):
         parse_scenario(tomllib.loads(preset_text("unaided") + '\n[device]\nforce = "push"\n'), "x")
+
+
+def test_every_device_key_of_the_file_is_a_device_field() -> None:
+    """The file's [device] keys (FILE_KEYS, which sweeps derive their keys from) are the
+    Device fields one for one: a key the parser accepted but never read would be lost."""
+    assert file_keys("device") == set(Device.__dataclass_fields__)
+    text = preset_text("aided")
+    with pytest.raises(InputError, match=r"device: unknown key 'stiffness' \(allowed: force,"):
+        parse_scenario(tomllib.loads(text.replace("[device]", "[device]\nstiffness = 1.0")), "x")
 
 
 def test_unknown_preset() -> None:

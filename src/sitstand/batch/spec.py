@@ -56,13 +56,19 @@ import math
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
-from sitstand.body.human import SEGMENTS
+from sitstand.body.human import OVERRIDE_KEYS, SEGMENTS
 from sitstand.errors import InputError
 from sitstand.io import inputs
 from sitstand.io.inputs import MAX_SWEEP_CASES
-from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, parse_scenario, preset_names
+from sitstand.scenarios.scenario import (
+    FILE_KEYS,
+    HUMAN_JOINTS,
+    Scenario,
+    parse_scenario,
+    preset_names,
+)
 
 SAMPLINGS = ("grid", "latin-hypercube")
 TOP = {
@@ -100,38 +106,50 @@ class KeyInfo:
     device: bool = False
 
 
+NOT_SWEPT = {
+    "name",  # labels, not inputs of a case
+    "description",
+    "model",  # the model's structure: vary the key "scenario" instead
+    "feet",
+    "design.goal",  # what `sitstand design` designs for; a sweep predicts
+    # Not offered by sweeps (yet; docs/sweeps.md lists the keys). Taking one out of this
+    # set makes it a sweep key, checked by the scenario's own validation.
+    "constraint_stride",
+    "subject.age_years",
+    "subject.strength",
+    "constraints.feet_friction_mu",
+}
+"""Scenario file values (:data:`~sitstand.scenarios.scenario.FILE_KEYS`) a sweep does not
+set or vary. Ranges, name lists, weights and booleans are not sweep keys either: a key
+varies one number or string."""
+
+
 def _registry() -> dict[str, KeyInfo]:
+    """The sweep keys, from the scenario file's own keys (:data:`FILE_KEYS`), and the
+    derived keys."""
     keys: dict[str, KeyInfo] = {"scenario": KeyInfo("scenario", ())}
-    for name in ("duration_s",):
-        keys[name] = KeyInfo("float", (name,))
-    for name in ("segments", "samples", "starts", "seed"):
-        keys[name] = KeyInfo("int", (name,))
-    keys["subject.mass_kg"] = KeyInfo("float", ("subject", "mass_kg"))
-    keys["subject.height_m"] = KeyInfo("float", ("subject", "height_m"))
-    keys["subject.sex"] = KeyInfo("str", ("subject", "sex"))
-    for seg in SEGMENTS:
-        for f in ("length_m", "mass_kg", "com_from_proximal_m", "inertia_about_com_kgm2"):
-            keys[f"subject.segments.{seg}.{f}"] = KeyInfo(
-                "float", ("subject", "segments", seg, f)
-            )
-    for i, joint in enumerate(HUMAN_JOINTS):
-        for vec in ("q_start_deg", "q_end_deg", "qd_start_rad_s", "qd_end_rad_s"):
-            keys[f"boundary.{vec}.{joint}"] = KeyInfo("float", ("boundary", vec), element=i)
-        for vec in ("q_min_deg", "q_max_deg"):
-            keys[f"limits.{vec}.{joint}"] = KeyInfo("float", ("limits", vec), element=i)
-        keys[f"limits.torque_max_Nm.{joint}"] = KeyInfo(
-            "float", ("limits", "torque_max_Nm", joint)
-        )
+    for dotted, kind in FILE_KEYS.items():
+        if dotted in NOT_SWEPT:
+            continue
+        path = tuple(dotted.split("."))
+        device = path[0] == "device"
+        if kind in ("float", "int", "str"):
+            keys[dotted] = KeyInfo(cast(Kind, kind), path, device=device)
+        elif kind == "joints":  # one element of a 3-vector: the joint is the last part
+            for i, joint in enumerate(HUMAN_JOINTS):
+                keys[f"{dotted}.{joint}"] = KeyInfo("float", path, element=i, device=device)
+        elif kind == "by_joint":
+            for joint in HUMAN_JOINTS:
+                keys[f"{dotted}.{joint}"] = KeyInfo("float", (*path, joint), device=device)
+        elif kind == "segments":
+            for seg in SEGMENTS:
+                for f in OVERRIDE_KEYS:
+                    keys[f"{dotted}.{seg}.{f}"] = KeyInfo("float", (*path, seg, f))
+    for joint in HUMAN_JOINTS:
         keys[f"limits.torque_fraction.{joint}"] = KeyInfo(
             "float", ("limits", "torque_max_Nm", joint), derived="fraction"
         )
-    keys["constraints.feet_grf_y_min_N"] = KeyInfo("float", ("constraints", "feet_grf_y_min_N"))
-    for name in ("force_max_N", "friction_mu", "sleeve_mass_kg", "rod_mass_kg", "stiffness_N_m"):
-        keys[f"device.{name}"] = KeyInfo("float", ("device", name), device=True)
-    keys["device.force"] = KeyInfo("str", ("device", "force"), device=True)
-    keys["device.ground_x_m"] = KeyInfo(
-        "float", ("device", "ground_x_m"), derived="ground", device=True
-    )
+    keys["device.ground_x_m"] = replace(keys["device.ground_x_m"], derived="ground")
     keys["device.free_length_m"] = KeyInfo(
         "float", ("device", "free_length_range_m"), derived="pin", device=True
     )

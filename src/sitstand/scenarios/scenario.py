@@ -174,28 +174,68 @@ class Scenario:
 
 # --- reading --------------------------------------------------------------------------
 
-TOP = {
-    "name",
-    "description",
-    "model",
-    "duration_s",
-    "duration_range_s",
-    "segments",
-    "samples",
-    "constraint_stride",
-    "subject",
-    "boundary",
-    "limits",
-    "actuated",
-    "effort_joints",
-    "criterion",
-    "constraints",
-    "device",
-    "starts",
-    "seed",
-    "feet",
-    "design",
+FILE_KEYS: dict[str, str] = {
+    "name": "str",
+    "description": "str",
+    "model": "str",
+    "duration_s": "float",
+    "duration_range_s": "range",
+    "segments": "int",
+    "samples": "int",
+    "constraint_stride": "int",
+    "subject.mass_kg": "float",
+    "subject.height_m": "float",
+    "subject.sex": "str",
+    "subject.age_years": "float",
+    "subject.strength": "by_joint",
+    "subject.segments": "segments",
+    "boundary.q_start_deg": "joints",
+    "boundary.q_end_deg": "joints",
+    "boundary.qd_start_rad_s": "joints",
+    "boundary.qd_end_rad_s": "joints",
+    "limits.q_min_deg": "joints",
+    "limits.q_max_deg": "joints",
+    "limits.torque_max_Nm": "by_joint",
+    "limits.capacity": "bool",
+    "actuated": "names",
+    "effort_joints": "names",
+    "criterion": "weights",
+    "constraints.feet_grf_y_min_N": "float",
+    "constraints.com_x_window_m": "range",
+    "constraints.cop_x_window_m": "range",
+    "constraints.feet_friction_mu": "float",
+    "device.force": "str",
+    "device.ground_x_m": "float",
+    "device.ground_x_range_m": "range",
+    "device.force_max_N": "float",
+    "device.stiffness_range_N_m": "range",
+    "device.free_length_range_m": "range",
+    "device.stiffness_N_m": "float",
+    "device.friction_mu": "float",
+    "device.sleeve_mass_kg": "float",
+    "device.rod_mass_kg": "float",
+    "starts": "int",
+    "seed": "int",
+    "feet": "str",
+    "design.goal": "str",
 }
+"""Every value a scenario file may hold: dotted path -> kind. The parser refuses a key
+that is not here, and sweep keys (:data:`sitstand.batch.spec.KEYS`) are derived from it,
+so a new field is this entry and its parsing. Kinds: ``float``, ``int``, ``str``,
+``bool``; ``joints`` a list of one number per human joint (:data:`HUMAN_JOINTS`);
+``by_joint`` a table of numbers by joint name; ``segments`` a table of segment tables
+(:data:`~sitstand.body.human.OVERRIDE_KEYS`); ``range`` ``[low, high]``; ``names`` a list
+of joint names; ``weights`` a table of criterion weights."""
+
+
+def file_keys(table: str = "") -> set[str]:
+    """The keys one table of a scenario file may hold (``""``: the top level)."""
+    prefix = f"{table}." if table else ""
+    depth = prefix.count(".")
+    return {k.split(".")[depth] for k in FILE_KEYS if k.startswith(prefix)}
+
+
+TOP = file_keys()
 
 
 def preset_names() -> list[str]:
@@ -260,7 +300,7 @@ def parse_subject(table: Any, where: str = "subject") -> Subject:
     """The ``[subject]`` table: mass, height, sex, age, per-joint strength and optional
     per-segment values."""
     inputs.table(table, where)
-    inputs.known(table, {"mass_kg", "height_m", "sex", "age_years", "strength", "segments"}, where)
+    inputs.known(table, file_keys("subject"), where)
     overrides: dict[str, dict[str, float]] = {}
     segments = table.get("segments", {})
     inputs.table(segments, f"{where}.segments")
@@ -334,8 +374,7 @@ def parse_scenario(
 
     b = data.get("boundary", {})
     inputs.table(b, f"{s}: boundary")
-    boundary_keys = {"q_start_deg", "q_end_deg", "qd_start_rad_s", "qd_end_rad_s"}
-    inputs.known(b, boundary_keys, f"{s}: boundary")
+    inputs.known(b, file_keys("boundary"), f"{s}: boundary")
     for key in ("q_start_deg", "q_end_deg"):
         if key not in b:
             raise InputError(f"{s}: boundary.{key}: missing")
@@ -348,7 +387,7 @@ def parse_scenario(
 
     lim = data.get("limits", {})
     inputs.table(lim, f"{s}: limits")
-    inputs.known(lim, {"q_min_deg", "q_max_deg", "torque_max_Nm", "capacity"}, f"{s}: limits")
+    inputs.known(lim, file_keys("limits"), f"{s}: limits")
     q_min = np.radians(_vec3(lim.get("q_min_deg", [0.0, -5.0, -150.0]), f"{s}: limits.q_min_deg"))
     q_max = np.radians(_vec3(lim.get("q_max_deg", [150.0, 150.0, 30.0]), f"{s}: limits.q_max_deg"))
     if np.any(q_min >= q_max):
@@ -417,11 +456,7 @@ def parse_scenario(
 
     c = data.get("constraints", {})
     inputs.table(c, f"{s}: constraints")
-    inputs.known(
-        c,
-        {"feet_grf_y_min_N", "com_x_window_m", "cop_x_window_m", "feet_friction_mu"},
-        f"{s}: constraints",
-    )
+    inputs.known(c, file_keys("constraints"), f"{s}: constraints")
     feet = data.get("feet", "contact")
     if feet not in FEET_MODES:
         raise InputError(f"{s}: feet: must be one of {', '.join(FEET_MODES)}, got {feet!r}")
@@ -465,7 +500,7 @@ def parse_scenario(
 
     design_table = data.get("design", {})
     inputs.table(design_table, f"{s}: design")
-    inputs.known(design_table, {"goal"}, f"{s}: design")
+    inputs.known(design_table, file_keys("design"), f"{s}: design")
     goal = check_goal(design_table.get("goal", "min-effort"), f"{s}: design.goal")
     if "design" in data and device is None:
         raise InputError(f"{s}: design: only for model = 'human-device'")
@@ -545,7 +580,7 @@ def check_scenario(scenario: Scenario, where: str) -> None:
 
 def _device(table: Any, where: str) -> Device:
     inputs.table(table, where)
-    inputs.known(table, set(Device.__dataclass_fields__), where)
+    inputs.known(table, file_keys("device"), where)
     force = table.get("force", "push")
     if force not in DEVICE_FORCE_MODES:
         raise InputError(
