@@ -10,9 +10,9 @@ file, so :func:`coordinates_in_si` uses a stated naming rule that callers can ov
 * translational: names ending in ``_tx``, ``_ty``, ``_tz`` (OpenSim's free-joint
   convention, e.g. ``pelvis_ty``);
 * already in radians despite ``inDegrees=yes``: names ending in ``_beta``. These are the
-  coupled (patellar) knee coordinates of the LaiArnold/Rajagopal models; in
-  ``../shared/data/opencap-sts/STS1.mot`` they equal ``knee_angle_*`` × π/180 although the
-  header says degrees (see that file's README).
+  coupled (patellar) knee coordinates of the LaiArnold/Rajagopal models; in the OpenCap
+  recording ``examples/data/STS1.mot`` they equal ``knee_angle_*`` × π/180 although the
+  header says degrees (see ``examples/data/PROVENANCE.md``).
 
 Ground reactions use OpenSim's ExternalLoads layout: per body a prefix ``P`` (``""`` for
 one body, else e.g. ``"r_"``) and nine columns ``Pground_force_v{x,y,z}`` (N),
