@@ -92,3 +92,17 @@ def test_bad_model_files_name_the_entry(
 def test_unknown_model_name() -> None:
     with pytest.raises(InputError, match="not a shipped model"):
         load_model("no-such-model")
+
+
+def test_every_model_file_uses_the_programs_gravity():
+    """One value of g: the model files' gravity is the chain's default (GRAVITY), which
+    body weights and the strength model use too."""
+    from importlib import resources
+
+    from sitstand.io.modelfile import load_model
+    from sitstand.mechanism.chain import GRAVITY
+
+    for path in (resources.files("sitstand") / "models").iterdir():
+        if path.name.endswith(".toml"):
+            chain = load_model(str(path)).chain
+            assert list(chain.gravity) == [0.0, -GRAVITY, 0.0], path.name

@@ -131,6 +131,7 @@ import numpy as np
 
 from sitstand.body.deleva import Sex
 from sitstand.errors import InputError
+from sitstand.mechanism.chain import GRAVITY
 
 JointName = Literal["ankle", "knee", "hip"]
 Direction = Literal["extension", "flexion"]
@@ -140,9 +141,8 @@ JOINTS: tuple[JointName, ...] = ("ankle", "knee", "hip")
 DIRECTIONS: tuple[Direction, ...] = ("extension", "flexion")
 AGE_GROUPS: tuple[AgeGroup, ...] = ("18-25", "55-65", "over-65")
 SEXES: tuple[Sex, ...] = ("male", "female")
-
-GRAVITY = 9.81
-"""m/s², the value RBDL uses to undo Anderson's body-weight × height normalisation."""
+# GRAVITY (9.81 m/s²) is also the value RBDL uses to undo Anderson's body-weight × height
+# normalisation.
 
 FLOOR = 0.01
 """Smooth floor of each normalised factor (1 % of the peak isometric torque)."""

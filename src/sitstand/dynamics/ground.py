@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sitstand.mechanism.chain import GRAVITY
+
 
 @dataclass(frozen=True)
 class Feet:
@@ -47,7 +49,7 @@ def ground_reaction(
     ankle_force: np.ndarray,
     ankle_moment_z: np.ndarray,
     feet: Feet,
-    gravity: float = 9.81,
+    gravity: float = GRAVITY,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Ground reaction on the feet and the centre of pressure.
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from sitstand.errors import InputError
 from sitstand.io import inputs
-from sitstand.mechanism.chain import Chain, EndFrame, Joint, JointType, Link, validate
+from sitstand.mechanism.chain import GRAVITY, Chain, EndFrame, Joint, JointType, Link, validate
 
 TOP_KEYS = {"name", "gravity", "joints", "end"}
 OPTIONAL_TOP = {"description", "loops", "actuation", "units"}
@@ -96,7 +96,7 @@ def parse_model(data: dict[str, Any], source: str = "model") -> ModelFile:
     if not isinstance(name, str) or not name:
         raise InputError(f"{source}: name: missing or not a string")
     inputs.string(data.get("description", ""), f"{source}: description")
-    gravity = _bounded(_vector(data.get("gravity", [0.0, -9.81, 0.0]), 3, f"{source}: gravity"),
+    gravity = _bounded(_vector(data.get("gravity", [0.0, -GRAVITY, 0.0]), 3, f"{source}: gravity"),
                        MAX_GRAVITY, "m/s^2", f"{source}: gravity")
     rows = data.get("joints")
     if not isinstance(rows, list) or not rows:

@@ -29,6 +29,7 @@ from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.dynamics.compiled import InverseDynamics
 from sitstand.dynamics.ground import Feet, ground_reaction
 from sitstand.errors import InputError
+from sitstand.mechanism.chain import GRAVITY
 
 
 def smoothing_lambda(cutoff_hz: float, dt: float) -> float:
@@ -120,7 +121,7 @@ def rise_inverse_dynamics(
     window: tuple[float, float] | None = None,
     spline: SplineSettings | None = None,
     measured_grf: np.ndarray | None = None,
-    gravity: float = 9.81,
+    gravity: float = GRAVITY,
     jit: bool = False,
 ) -> RiseDynamics:
     """Torques and implied ground reaction of a measured motion.
@@ -159,7 +160,7 @@ def rise_inverse_dynamics(
 
 
 def centre_of_mass_vertical_force(
-    dyn: RiseDynamics, *, gravity: float = 9.81
+    dyn: RiseDynamics, *, gravity: float = GRAVITY
 ) -> np.ndarray:
     """Independent check: the whole body's vertical force balance, (N,) N.
 

@@ -94,6 +94,11 @@ class EndFrame:
     theta: Scalar = 0.0
 
 
+GRAVITY = 9.81
+"""Standard gravity, m/s²: the one value of the program (the model files' ``gravity``,
+the chain's default, body weights, the strength model's ``c1·m·g·h``)."""
+
+
 @dataclass(frozen=True)
 class Chain:
     """An open serial chain pinned to the ground at its first joint.
@@ -107,7 +112,7 @@ class Chain:
 
     name: str
     joints: tuple[Joint, ...]
-    gravity: Any = field(default_factory=lambda: np.array([0.0, -9.81, 0.0]))
+    gravity: Any = field(default_factory=lambda: np.array([0.0, -GRAVITY, 0.0]))
     end: EndFrame | None = None
 
     @property

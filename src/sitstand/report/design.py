@@ -18,7 +18,6 @@ from matplotlib.figure import Figure
 
 from sitstand.report.html import _esc, _image, _table
 
-GRAVITY = 9.81
 SWEEP_FIGURE = "design_sweep.png"
 FEASIBILITY_FIGURE = "feasibility.png"
 

@@ -26,9 +26,8 @@ from typing import Any
 import numpy as np
 
 from sitstand.device.design import SpringDesign, TipCheck, check_tip, size_spring
+from sitstand.mechanism.chain import GRAVITY
 from sitstand.scenarios.predict import Prediction, comparison, prepare
-
-GRAVITY = 9.81
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import numpy as np
 from sitstand import __version__
 from sitstand.body.human import three_link_body
 from sitstand.errors import InputError
+from sitstand.mechanism.chain import GRAVITY
 from sitstand.optimize import (
     BoundaryConditions,
     CompiledProblem,
@@ -40,7 +41,6 @@ from sitstand.scenarios.model import (
 from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, load_preset
 from sitstand.scenarios.validity import Check, audit, dense_times, verdict
 
-GRAVITY = 9.81
 PEAK_TOLERANCE = 1e-6
 """Relative margin within which an aided peak torque counts as not higher than unaided."""
 DENSE_SAMPLES = 201
