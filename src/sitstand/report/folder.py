@@ -5,7 +5,7 @@ Layout, one run (``runs`` a :class:`RunResult` or a dict holding one)::
     out_dir/
       report.html          the page to open (self-contained)
       trajectory.csv       every series, units in the column names
-      summary.json         the run's summary (issue 5's keys)
+      summary.json         the run's summary (its keys: docs/report.md)
       comparison.json      when ``comparison`` is given
       model.osim  motion.mot  grf.mot  external_loads.xml     (see .opensim_export)
       joint_angles.png  joint_torques.png  ground_reactions.png  com_cop.png
@@ -18,7 +18,7 @@ Several runs (``compare``): each run's files in a subfolder named after the run
 ``report.html``, ``comparison.json``, ``solver.log``, the figures with every run on the
 same axes (joint torques with and without the device on one axis per joint), and
 ``summary.json`` = ``{"runs": {name: that run's summary, …}}`` (each subfolder also has
-its own ``summary.json`` with the agreed keys).
+its own ``summary.json``).
 
 Every results folder also holds ``.sitstand``, the marker listing every file sitstand
 wrote in it (see :mod:`sitstand.io.results_folder`, which owns the writing).

@@ -11,7 +11,7 @@ The contract with the prediction (the lead's ``predict``/``compare``/``design``)
   device also ``device_length_m``, ``device_force_N``, ``tip_grf_x_N``, ``tip_grf_y_N``,
   ``lambda_x_N``, ``lambda_y_N``, ``singularity_measure``, ``required_friction``.
   Any further key is kept and written to ``trajectory.csv``.
-* ``summary``: JSON-able dict (the keys of issue 5, point 5).
+* ``summary``: JSON-able dict (the keys of summary.json; docs/report.md).
 * ``geometry``: ``shank_m``, ``thigh_m``, ``hat_m`` (required), ``head_m`` (default
   0.25), ``device_ground_x_m`` (or None), ``seat_height_m`` (None: the hip's height at
   the first sample), ``foot_heel_m``, ``foot_toe_m`` (defaults 0.05 and 0.20, m behind

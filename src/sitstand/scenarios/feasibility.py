@@ -92,7 +92,7 @@ class Feasibility:
         return min(ok) if ok else None
 
     def as_json(self) -> dict[str, Any]:
-        """``feasibility.json``: the issue's keys, then every cell."""
+        """``feasibility.json``: the verdict per strength and setting, then every cell."""
         fixed = next(iter(self.fixed_settings), None)
         return {
             "joint": self.joint,
