@@ -92,6 +92,7 @@ from sitstand.cli import cycle as _cycle  # noqa: E402,F401
 from sitstand.cli import demo as _demo  # noqa: E402,F401
 from sitstand.cli import derive as _derive  # noqa: E402,F401
 from sitstand.cli import design as _design  # noqa: E402,F401
+from sitstand.cli import designer as _designer  # noqa: E402,F401
 from sitstand.cli import inverse_dynamics as _inverse_dynamics  # noqa: E402,F401
 from sitstand.cli import model as _model  # noqa: E402,F401
 from sitstand.cli import predict as _predict  # noqa: E402,F401

@@ -1,0 +1,73 @@
+"""``sitstand designer``: the live designer, a local web app (``sitstand.designer``)."""
+
+from __future__ import annotations
+
+import ipaddress
+import secrets
+
+import click
+
+from sitstand.cli import cli
+from sitstand.errors import InputError
+from sitstand.io import interrupt
+
+
+def _loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+@cli.command()
+@click.option("--port", type=click.IntRange(1, 65535), default=8765, show_default=True,
+              help="TCP port to serve on.")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Address to bind; anything but this machine's loopback is reachable "
+                   "from the network (a warning is printed).")
+@click.option("--scenario", "scenario_name", default=None, metavar="NAME|FILE",
+              help="A preset or a scenario file the page opens with (default: aided-spring).")
+@click.option("--workers", type=click.IntRange(1, 8), default=1, show_default=True,
+              help="Solver worker processes (pages are shared among them).")
+def designer(port: int, host: str, scenario_name: str | None, workers: int) -> None:
+    """Serve the live designer: move the person and the device, watch the rise re-solve.
+
+    Prints the page's address and serves until Ctrl-C (exit 0; the solver workers stop
+    with it).
+
+    \b
+    Example:
+      sitstand designer --scenario aided-spring
+    """
+    from sitstand.designer.state import default_bases, load_base
+
+    if not host.strip() or any(c.isspace() for c in host):
+        raise InputError(f"--host: not an address: {host!r}")
+    bases = default_bases(scenario_name)
+    initial = load_base(scenario_name).name if scenario_name else None
+    import uvicorn
+
+    from sitstand.designer.app import create_app
+
+    shown = f"[{host}]" if ":" in host else host
+    hosts = [f"{shown}:{port}"]
+    if _loopback(host):
+        hosts += [f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}"]
+    else:
+        click.echo(f"warning: --host {host}: the designer is reachable from other machines "
+                   "on the network; it has no login beyond the page's token", err=True)
+    token = secrets.token_urlsafe(24)
+    app = create_app(bases, token=token, hosts=hosts, workers=workers, initial=initial)
+    click.echo(f"sitstand designer: http://{shown}:{port}/  (Ctrl-C stops it)")
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", ws="websockets",
+                            lifespan="on", ws_max_size=65536)
+    server = uvicorn.Server(config)
+    try:
+        server.run()  # Ctrl-C: uvicorn shuts down (the workers too), then re-raises SIGINT
+    except KeyboardInterrupt:
+        pass
+    interrupt.reset()  # a Ctrl-C is how the designer is meant to stop: exit 0
+    if not server.started:
+        raise InputError(f"--port: could not serve on {shown}:{port} (in use, or not allowed)")
