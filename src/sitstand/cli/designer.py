@@ -61,7 +61,7 @@ def designer(port: int, host: str, scenario_name: str | None, workers: int) -> N
     token = secrets.token_urlsafe(24)
     app = create_app(bases, token=token, hosts=hosts, workers=workers, initial=initial)
     click.echo(f"sitstand designer: http://{shown}:{port}/  (Ctrl-C stops it)")
-    config = uvicorn.Config(app, host=host, port=port, log_level="warning", ws="websockets",
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", ws="websockets-sansio",
                             lifespan="on", ws_max_size=65536)
     server = uvicorn.Server(config)
     try:
