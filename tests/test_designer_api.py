@@ -1,0 +1,187 @@
+"""The designer's HTTP API (issue 16): validation, security, latest wins, a killed worker.
+
+The app runs in-process (Starlette's TestClient); its solver workers are real spawned
+processes. Solves use the unaided preset (tens of ms warm) except the killed worker's
+job, an aided-spring co-design whose cold solve takes seconds (long enough to kill).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+import tomllib
+from dataclasses import replace
+
+import pytest
+from starlette.testclient import TestClient
+
+from sitstand.designer.app import create_app
+from sitstand.designer.state import MAX_REQUEST_BYTES, default_bases, toml_text
+from sitstand.scenarios.model import structure_key
+from sitstand.scenarios.scenario import load_scenario
+
+TOKEN = "test-token"
+H = {"X-Sitstand-Token": TOKEN}
+UNAIDED = {"scenario": "unaided", "subject": {"mass_kg": 70.0, "height_m": 1.75}, "starts": 1}
+
+
+@pytest.fixture(scope="module")
+def client():
+    app = create_app(default_bases(), token=TOKEN, hosts=["testserver"], warm_up=False)
+    with TestClient(app) as c:
+        yield c
+
+
+def test_health(client):
+    response = client.get("/api/health")
+    assert response.status_code == 200 and response.json() == {"ok": True}
+
+
+# (body, a piece of the one-line message: the field it names)
+MALFORMED = [
+    (b"{", "malformed JSON"),
+    (b"", "malformed JSON"),
+    (b"[1, 2]", "must be a table"),
+    (b'"unaided"', "must be a table"),
+    (b"\xff\xfe", "not UTF-8"),
+    (b'{"scenario": "unaided", "subject": {"mass_kg": NaN}}', "NaN"),
+    (b'{"scenario": "unaided", "subject": {"mass_kg": Infinity}}', "Infinity"),
+    (b"[" * 5000 + b"]" * 5000, "nested too deeply"),
+    (b'{"scenario": "../../etc/passwd"}', "scenario"),
+    (b'{"scenario": "unaided", "file": "/tmp/x.toml"}', "unknown key 'file'"),
+    (b'{"scenario": "unaided", "subject": {"mass_kg": 1e6}}', "subject.mass_kg"),
+    (b'{"scenario": "unaided", "subject": {"mass_kg": "heavy"}}', "subject.mass_kg"),
+    (b'{"scenario": "unaided", "subject": {"mass_kg": true}}', "subject.mass_kg"),
+    (b'{"scenario": "unaided", "subject": {"height_m": 0.2}}', "subject.height_m"),
+    (b'{"scenario": "unaided", "subject": {"sex": "x"}}', "subject.sex"),
+    (b'{"scenario": "unaided", "subject": {"age_years": 7}}', "subject.age_years"),
+    (b'{"scenario": "unaided", "subject": {"segments": {}}}', "unknown key 'segments'"),
+    (b'{"scenario": "unaided", "strength": {"knee": 3}}', "strength.knee"),
+    (b'{"scenario": "unaided", "strength": {"elbow": 1}}', "unknown key 'elbow'"),
+    (b'{"scenario": "unaided", "duration_s": -1}', "duration_s"),
+    (b'{"scenario": "unaided", "duration_s": 1e300}', "duration_s"),
+    (b'{"scenario": "unaided", "starts": 1000}', "starts"),
+    (b'{"scenario": "unaided", "capacity": "yes"}', "limits.capacity"),
+    (b'{"scenario": "unaided", "device": {"on": true}}', "device"),
+    (b'{"scenario": "unaided", "goal": "min-effort"}', "goal"),
+    (b'{"scenario": "aided-spring", "device": {"stiffness_N_m": -5}}', "device.stiffness_N_m"),
+    (b'{"scenario": "aided-spring", "device": {"stiffness_N_m": 1e9}}', "device.stiffness_N_m"),
+    (b'{"scenario": "aided-spring", "device": {"ground_x_m": 5}}', "device.ground_x_m"),
+    (b'{"scenario": "aided-spring", "device": {"on": 1}}', "device.on"),
+    (b'{"scenario": "aided-spring", "goal": "fly"}', "goal"),
+]
+
+
+def test_thirty_malformed_requests_then_a_valid_one(client):
+    assert len(MALFORMED) == 30
+    for body, needle in MALFORMED:
+        response = client.post("/api/predict", content=body, headers=H)
+        assert response.status_code == 400, (body[:60], response.text)
+        message = response.json()["error"]
+        assert "\n" not in message and message.startswith("request"), message
+        assert needle in message, (needle, message)
+    response = client.post("/api/predict", json=UNAIDED, headers=H)
+    assert response.status_code == 200, response.text
+    result = response.json()
+    assert result["status"] == "solved" and result["valid"]
+    assert set(result["summary"]) >= {"peak_abs_torque_Nm", "dynamic_effort", "validity"}
+    t = result["trajectory"]["time_s"]
+    assert len(t) == 201 and t[0] == 0.0 and t[-1] == pytest.approx(2.0)
+    assert len(result["trajectory"]["knee_tau_Nm"]) == 201
+    assert result["verdict"][0].startswith("unaided: physically valid")
+
+
+def test_a_change_resolves_warm_and_moves_the_answer(client):
+    first = client.post("/api/predict", json=UNAIDED, headers=H).json()
+    heavier = {**UNAIDED, "subject": {"mass_kg": 80.0, "height_m": 1.75}}
+    second = client.post("/api/predict", json=heavier, headers=H).json()
+    assert second["solve"]["method"] == "warm"
+    assert second["summary"]["subject"]["mass_kg"] == 80.0
+    # a heavier person needs more knee torque for the same rise (about in proportion)
+    ratio = (second["summary"]["peak_abs_torque_Nm"]["knee"]
+             / first["summary"]["peak_abs_torque_Nm"]["knee"])
+    assert 1.05 < ratio < 1.2
+
+
+def test_security_rules(client):
+    assert client.post("/api/predict", json=UNAIDED).status_code == 403  # no token
+    wrong = {"X-Sitstand-Token": "guess"}
+    assert client.post("/api/predict", json=UNAIDED, headers=wrong).status_code == 403
+    evil = {**H, "Origin": "http://evil.example"}
+    response = client.post("/api/predict", json=UNAIDED, headers=evil)
+    assert response.status_code == 403 and "Origin" in response.json()["error"]
+    rebound = {**H, "Host": "evil.example"}
+    assert client.post("/api/predict", json=UNAIDED, headers=rebound).status_code == 400
+    big = b'{"scenario": "unaided", "x": "' + b"a" * MAX_REQUEST_BYTES + b'"}'
+    assert client.post("/api/predict", content=big, headers=H).status_code == 413
+    assert client.post("/api/predict", json=UNAIDED,
+                       headers={**H, "X-Sitstand-Session": "../x"}).status_code == 400
+    page = client.get("/")
+    assert page.status_code == 200 and TOKEN in page.text
+    assert client.get("/", headers={"Host": "evil.example"}).status_code == 400
+    from starlette.websockets import WebSocketDisconnect
+
+    with pytest.raises(WebSocketDisconnect), client.websocket_connect("/api/ws") as ws:
+        ws.receive_text()  # refused: no token
+
+
+def test_export_toml_reads_back_as_the_same_scenario(client, tmp_path):
+    request = {"scenario": "aided-spring", "subject": {"mass_kg": 77.5, "age_years": 64},
+               "strength": {"knee": 0.7}, "device": {"stiffness_N_m": 1234.0,
+                                                     "ground_x_m": 0.3}, "duration_s": 2.2}
+    response = client.post("/api/export/toml", json=request, headers=H)
+    assert response.status_code == 200
+    path = tmp_path / "design.toml"
+    path.write_text(response.text)
+    scenario = load_scenario(path)
+    assert scenario.subject.mass_kg == 77.5 and scenario.subject.age_years == 64
+    assert scenario.subject.strength_factor("knee") == 0.7
+    assert scenario.device.stiffness_N_m == 1234.0 and scenario.device.ground_x_m == 0.3
+    assert scenario.device.ground_x_range_m is None and scenario.duration_s == 2.2
+    # the rest is the preset's, so the exported file solves the preset's problem
+    preset = load_scenario("aided-spring")
+    same = replace(preset, device=scenario.device, duration_s=scenario.duration_s)
+    assert structure_key(scenario) == structure_key(same)
+    assert toml_text(tomllib.loads(response.text)).splitlines()[1:] == \
+        response.text.splitlines()[1:]
+
+
+def test_latest_wins_and_a_killed_worker(client):
+    pool = client.app.state.pool
+    slow = {"scenario": "aided-spring", "starts": 1}  # a cold co-design: seconds
+    session = {**H, "X-Sitstand-Session": "kill-test"}
+    answers: dict[str, object] = {}
+
+    def post(label, body):
+        answers[label] = client.post("/api/predict", json=body, headers=session)
+
+    running = threading.Thread(target=post, args=("slow", slow))
+    running.start()
+    deadline = time.monotonic() + 30
+    while not any(w.running is not None and w.running.session == "kill-test"
+                  for w in pool.workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    # two more changes while it runs: the first waits, the second replaces it
+    waiting = threading.Thread(target=post, args=("replaced", UNAIDED))
+    waiting.start()
+    while pool.pending() < 2 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    latest = threading.Thread(target=post, args=("latest", {**UNAIDED, "starts": 2}))
+    latest.start()
+    waiting.join(timeout=10)
+    assert answers["replaced"].status_code == 409 and answers["replaced"].json() == {
+        "superseded": True}
+    assert pool.pending() == 2  # one running, one waiting: never a backlog
+    pid = next(w.pid for w in pool.workers if w.running and w.running.session == "kill-test")
+    os.kill(pid, signal.SIGKILL)
+    running.join(timeout=30)
+    killed = answers["slow"]
+    assert killed.status_code == 500
+    message = killed.json()["error"]
+    assert "worker stopped" in message and "\n" not in message
+    latest.join(timeout=60)  # runs on a new worker
+    assert answers["latest"].status_code == 200, answers["latest"].text
+    assert answers["latest"].json()["status"] == "solved"
+    assert pid not in pool.pids()
