@@ -12,10 +12,14 @@ import signal
 import threading
 import time
 import tomllib
+import warnings
 from dataclasses import replace
 
 import pytest
-from starlette.testclient import TestClient
+
+with warnings.catch_warnings():  # starlette 1.x prefers httpx2; httpx still works
+    warnings.simplefilter("ignore", DeprecationWarning)
+    from starlette.testclient import TestClient
 
 from sitstand.designer.app import create_app
 from sitstand.designer.state import MAX_REQUEST_BYTES, default_bases, toml_text

@@ -65,8 +65,9 @@ def _set(page, key: str, value) -> None:
     page.evaluate(
         """([key, value]) => {
             const el = document.querySelector(`[data-key="${key}"]`);
-            if (el.type === "checkbox") { el.checked = value; el.dispatchEvent(new Event("change")); }
-            else { el.value = value; el.dispatchEvent(new Event("input")); }
+            if (el.type === "checkbox") {
+                el.checked = value; el.dispatchEvent(new Event("change"));
+            } else { el.value = value; el.dispatchEvent(new Event("input")); }
         }""",
         [key, value],
     )
@@ -141,7 +142,8 @@ def test_the_designer_page(server, tmp_path):
             _settled(aided_page, 120)
             assert aided_page.get_attribute("#status", "data-status") == "solved"
             before_peak = float(aided_page.get_attribute("#plot-device", "data-peak"))
-            before_force = aided_page.evaluate("window.designer.lastValid.trajectory.device_force_N")
+            before_force = aided_page.evaluate(
+                "window.designer.lastValid.trajectory.device_force_N")
             before_verdict = aided_page.inner_text("#verdict")
             _set(aided_page, "device.stiffness_N_m", 850)
             _settled(aided_page, 120)
