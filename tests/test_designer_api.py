@@ -7,18 +7,24 @@ job, an aided-spring co-design whose cold solve takes seconds (long enough to ki
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import socket
+import subprocess
+import sys
 import threading
 import time
 import tomllib
+import urllib.request
 import warnings
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
 with warnings.catch_warnings():  # starlette 1.x prefers httpx2; httpx still works
-    warnings.simplefilter("ignore", DeprecationWarning)
+    warnings.simplefilter("ignore")
     from starlette.testclient import TestClient
 
 from sitstand.designer.app import create_app
@@ -28,6 +34,7 @@ from sitstand.scenarios.scenario import load_scenario
 
 TOKEN = "test-token"
 H = {"X-Sitstand-Token": TOKEN}
+ROOT = Path(__file__).resolve().parents[1]
 UNAIDED = {"scenario": "unaided", "subject": {"mass_kg": 70.0, "height_m": 1.75}, "starts": 1}
 
 
@@ -189,3 +196,68 @@ def test_latest_wins_and_a_killed_worker(client):
     assert answers["latest"].status_code == 200, answers["latest"].text
     assert answers["latest"].json()["status"] == "solved"
     assert pid not in pool.pids()
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            text = status.read_text()
+        except OSError:
+            continue
+        if f"\nPPid:\t{pid}\n" in text:
+            out.append(int(status.parent.name))
+    return out
+
+
+def _command(*args: str, **kwargs) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    return subprocess.Popen([sys.executable, "-c", "from sitstand.cli import main; main()",
+                             *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, **kwargs)
+
+
+def test_the_command_serves_until_ctrl_c():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = _command("designer", "--port", str(port), "--scenario", "unaided")
+    try:
+        line = proc.stdout.readline()
+        assert f"http://127.0.0.1:{port}/" in line
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/health") as r:
+                    assert json.loads(r.read()) == {"ok": True}
+                break
+            except OSError:
+                assert time.monotonic() < deadline
+                time.sleep(0.1)
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/") as r:
+            assert b"sitstand designer" in r.read()
+        workers = _children(proc.pid)
+        assert workers  # the solver worker runs beside the server
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+        err = proc.stderr.read()
+        assert "Traceback" not in err, err
+        deadline = time.monotonic() + 10  # the workers (and spawn's resource tracker) end
+        while [p for p in workers if Path(f"/proc/{p}").exists()]:
+            assert time.monotonic() < deadline, "a solver worker outlived the designer"
+            time.sleep(0.05)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_the_command_refuses_bad_input_in_one_line():
+    for args, needle in ((["--scenario", "nope"], "--scenario"),
+                         (["--port", "0"], "--port"),
+                         (["--host", "a b"], "--host")):
+        proc = _command("designer", *args)
+        out, err = proc.communicate(timeout=60)
+        assert proc.returncode == 2, (args, err)
+        assert err.count("\n") == 1 and err.startswith("error:") and needle in err, err
