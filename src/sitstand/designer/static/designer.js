@@ -29,7 +29,7 @@ const CONTROLS = [
 
 const state = {
   request: null, seq: 0, drawnSeq: 0, lastValid: null, last: null, socket: null,
-  sentAt: {}, timings: [], frame: 0, playing: false, errors: [],
+  sentAt: {}, timings: [], phases: [], frame: 0, playing: false, errors: [],
 };
 window.designer = state; // for tests and the curious
 
@@ -137,6 +137,7 @@ function send() {
 }
 
 function receive(message) {
+  const arrived = performance.now();
   const seq = message.seq;
   if (message.superseded) { delete state.sentAt[seq]; return; }
   if (seq < state.drawnSeq) return; // an older answer than the one shown
@@ -161,7 +162,12 @@ function receive(message) {
     showStale();
   }
   const t0 = state.sentAt[seq];
-  if (t0 !== undefined) { state.timings.push(performance.now() - t0); delete state.sentAt[seq]; }
+  if (t0 !== undefined) {
+    const now = performance.now();
+    state.timings.push(now - t0); // the change sent to its figures drawn, ms
+    state.phases.push({ answer: arrived - t0, draw: now - arrived });
+    delete state.sentAt[seq];
+  }
   document.body.dataset.drawnSeq = String(seq);
 }
 
