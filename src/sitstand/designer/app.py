@@ -4,8 +4,8 @@ Routes:
 
 * ``GET /`` — the page (``static/index.html`` with its configuration: the token, the
   base scenarios and their first values).
-* ``GET /static/...`` — the page's JavaScript and CSS, and Plotly.js from the installed
-  ``plotly`` package (nothing is fetched from the internet).
+* ``GET /static/...`` — the page's JavaScript and CSS, and uPlot (vendored in
+  ``static/vendor/`` with its MIT licence): nothing is fetched from the internet.
 * ``GET /api/health`` — ``{"ok": true}``.
 * ``POST /api/predict`` — a request (:mod:`sitstand.designer.state`) in, the rise out
   (:func:`sitstand.designer.results.prediction_json`); ``X-Sitstand-Session`` names the
@@ -39,7 +39,7 @@ from typing import Any
 
 from starlette.applications import Starlette
 from starlette.requests import Request
-from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from starlette.responses import HTMLResponse, JSONResponse, Response
 from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Receive, Scope, Send
@@ -53,16 +53,6 @@ from sitstand.errors import InputError
 STATIC = Path(str(resources.files("sitstand") / "designer" / "static"))
 SESSION = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 TOKEN_HEADER = "x-sitstand-token"
-
-
-def plotly_js() -> Path:
-    """Plotly.js as the installed ``plotly`` package ships it (its ``package_data``)."""
-    import plotly
-
-    path = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: plotly.min.js is missing from the plotly package")
-    return path
 
 
 def _error(message: str, status: int = 400) -> JSONResponse:
@@ -165,9 +155,6 @@ def create_app(bases: dict[str, Base], *, token: str | None = None,
     async def index(request: Request) -> Response:
         return HTMLResponse(page, headers={"Cache-Control": "no-store"})
 
-    async def plotly(request: Request) -> Response:
-        return FileResponse(plotly_js(), media_type="text/javascript")
-
     async def health(request: Request) -> Response:
         return JSONResponse({"ok": True})
 
@@ -259,7 +246,6 @@ def create_app(bases: dict[str, Base], *, token: str | None = None,
 
     routes = [
         Route("/", index),
-        Route("/static/plotly.min.js", plotly),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
         Route("/api/health", health),
         Route("/api/predict", predict, methods=["POST"]),

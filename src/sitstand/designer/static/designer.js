@@ -1,6 +1,6 @@
 // sitstand designer: every input change re-solves the rise (in the server's solver
-// worker, warm from the current rise) and redraws it. No build step, no CDN: Plotly.js
-// is served by the designer from the installed plotly package.
+// worker, warm from the current rise) and redraws it. No build step, no CDN: uPlot is
+// vendored in static/vendor/ and served by the designer.
 "use strict";
 
 const CONFIG = JSON.parse(document.getElementById("config").textContent);
@@ -190,10 +190,29 @@ function showVerdict(lines, valid) {
 }
 
 // --- drawing -----------------------------------------------------------------------------
+// uPlot (vendored, MIT: static/vendor/uPlot.LICENSE.txt) draws the time series on canvas,
+// a few milliseconds a redraw; the stick figure is drawn on a canvas of its own.
 
-const AXIS = { zeroline: false, automargin: true };
-const LAYOUT = { margin: { l: 50, r: 50, t: 30, b: 35 }, showlegend: true, legend: { orientation: "h", y: -0.18 }, uirevision: "keep" };
-const PLOT_OPTIONS = { displaylogo: false, responsive: true };
+const charts = {}; // id -> {plot, shape}: a chart is rebuilt only when its series change
+const ranges = {}; // id -> what its range function reads (set before each setData)
+
+function chart(id, shape, makeOpts, data) {
+  const el = document.getElementById(id);
+  // the chart's canvas (axes included; its legend goes below it): data-height px high
+  const width = el.clientWidth || 600, height = +(el.dataset.height || 200);
+  const kept = charts[id];
+  if (kept && kept.shape === shape) {
+    kept.plot.setData(data);
+    if (kept.plot.width !== width || kept.plot.height !== height) kept.plot.setSize({ width, height });
+    return kept.plot;
+  }
+  if (kept) kept.plot.destroy();
+  el.textContent = "";
+  const opts = makeOpts();
+  const plot = new uPlot({ width, height, legend: { show: true, live: false }, cursor: { sync: { key: "t" } }, ...opts }, data, el);
+  charts[id] = { plot, shape };
+  return plot;
+}
 
 function draw(result, greyed) {
   document.getElementById("views").classList.toggle("greyed", greyed);
@@ -202,123 +221,151 @@ function draw(result, greyed) {
   drawTorques(result);
   drawDevice(result);
   drawFeet(result);
-  const s = result.summary;
+  const s = result.summary, tr = result.trajectory;
   document.getElementById("footer").textContent =
     `${s.scenario}: ${s.subject.mass_kg} kg, ${s.subject.height_m} m, ${s.subject.sex}; ` +
     `duration ${s.duration_s.toFixed(2)} s; effort ${s.dynamic_effort_human_joints.toFixed(0)} N²m²s` +
     (s.design && s.design.free_length_m ? `; spring free length ${s.design.free_length_m.toFixed(3)} m (chosen)` : "") +
-    (s.device_length_m ? `; lock (standing) length ${result.trajectory.device_length_m.slice(-1)[0].toFixed(3)} m` : "") +
+    (tr.device_force_N ? `; preload at seat-off ${tr.device_force_N[0].toFixed(0)} N` : "") +
+    (tr.device_length_m ? `; lock (standing) length ${tr.device_length_m[tr.device_length_m.length - 1].toFixed(3)} m` : "") +
     ` · sitstand ${CONFIG.version}`;
-}
-
-function figureTraces(result, k) {
-  const f = result.figure;
-  const p = (name) => f[name] ? f[name][k] : null;
-  const body = [p("ankle"), p("knee"), p("hip"), p("shoulder")];
-  const c = p("head_centre"), r = f.head_radius;
-  const head = Array.from({ length: 25 }, (_, i) => [c[0] + r * Math.cos(i * Math.PI / 12), c[1] + r * Math.sin(i * Math.PI / 12)]);
-  const arrow = (at, force) => at && force ? [at, [at[0] + force[0] * f.arrow_m_per_N, at[1] + force[1] * f.arrow_m_per_N]] : [];
-  const device = f.tip ? [p("shoulder"), p("tip")] : [];
-  const xy = (pts) => ({ x: pts.map((q) => q[0]), y: pts.map((q) => q[1]) });
-  return [xy(body), xy(head), xy(device), xy(p("com") && p("com")[0] !== null ? [p("com")] : []),
-          xy(arrow(p("feet_point"), p("feet_force"))), xy(arrow(p("tip"), p("tip_force")))];
 }
 
 function drawFigure(result) {
   const f = result.figure;
   const k = Math.min(state.frame, f.time_s.length - 1);
-  const [body, head, device, com, feet, tip] = figureTraces(result, k);
-  const traces = [
-    { ...body, name: "body", mode: "lines+markers", line: { color: "#333", width: 5 }, marker: { size: 7 } },
-    { ...head, name: "head", mode: "lines", fill: "toself", line: { color: "#333" }, showlegend: false },
-    { ...device, name: "device", mode: "lines", line: { color: "#c60", width: 4 } },
-    { ...com, name: "CoM", mode: "markers", marker: { size: 10, color: "#06c", symbol: "circle-x" } },
-    { ...feet, name: "feet force", mode: "lines+markers", line: { color: "#2a2", width: 3 }, marker: { symbol: "arrow", angleref: "previous", size: 12 } },
-    { ...tip, name: "tip force", mode: "lines+markers", line: { color: "#a2a", width: 3 }, marker: { symbol: "arrow", angleref: "previous", size: 12 } },
-  ];
-  const [x0, x1, y0, y1] = f.bounds;
-  const shapes = [
-    { type: "line", x0, x1, y0: 0, y1: 0, line: { color: "#888" } },
-    { type: "rect", x0: f.foot[0], x1: f.foot[1], y0: -0.02, y1: 0.0, fillcolor: "#bbb", line: { width: 0 } },
-    { type: "rect", x0: Math.min(...f.seat_x), x1: Math.max(...f.seat_x), y0: f.seat_height - 0.03, y1: f.seat_height, fillcolor: "#a98", line: { width: 0 } },
-    { type: "line", x0: Math.min(...f.seat_x), x1: Math.min(...f.seat_x), y0: 0, y1: f.seat_height, line: { color: "#a98", width: 3 } },
-  ];
-  Plotly.react("plot-figure", traces, {
-    ...LAYOUT, title: { text: `the rise at t = ${f.time_s[k].toFixed(2)} s`, font: { size: 13 } },
-    xaxis: { ...AXIS, range: [x0, x1], title: { text: "x (m)" } },
-    yaxis: { ...AXIS, range: [y0, y1], scaleanchor: "x", title: { text: "y (m)" } }, shapes,
-  }, PLOT_OPTIONS);
   document.getElementById("time").max = f.time_s.length - 1;
   document.getElementById("time-label").textContent = `${f.time_s[k].toFixed(2)} s`;
+  const canvas = document.getElementById("figure");
+  const box = canvas.parentElement;
+  const ratio = window.devicePixelRatio || 1;
+  const W = box.clientWidth, H = box.clientHeight;
+  if (canvas.width !== Math.round(W * ratio) || canvas.height !== Math.round(H * ratio)) {
+    canvas.width = Math.round(W * ratio); canvas.height = Math.round(H * ratio);
+    canvas.style.width = W + "px"; canvas.style.height = H + "px";
+  }
+  const g = canvas.getContext("2d");
+  g.setTransform(ratio, 0, 0, ratio, 0, 0);
+  g.clearRect(0, 0, W, H);
+  const [x0, x1, y0, y1] = f.bounds;
+  const top = 24, s = Math.min(W / (x1 - x0), (H - top) / (y1 - y0));
+  const ox = (W - s * (x1 - x0)) / 2, oy = H - (H - top - s * (y1 - y0)) / 2;
+  const X = (x) => ox + (x - x0) * s, Y = (y) => oy - (y - y0) * s;
+  const line = (pts, colour, width) => {
+    g.strokeStyle = colour; g.lineWidth = width; g.beginPath();
+    pts.forEach((q, i) => (i ? g.lineTo(X(q[0]), Y(q[1])) : g.moveTo(X(q[0]), Y(q[1])))); g.stroke();
+  };
+  const arrow = (at, force, colour) => {
+    if (!at || !force) return;
+    const to = [at[0] + force[0] * f.arrow_m_per_N, at[1] + force[1] * f.arrow_m_per_N];
+    line([at, to], colour, 3);
+    const a = Math.atan2(-(to[1] - at[1]), to[0] - at[0]), h = 9;
+    g.fillStyle = colour; g.beginPath(); g.moveTo(X(to[0]), Y(to[1]));
+    g.lineTo(X(to[0]) - h * Math.cos(a - 0.4), Y(to[1]) - h * Math.sin(a - 0.4));
+    g.lineTo(X(to[0]) - h * Math.cos(a + 0.4), Y(to[1]) - h * Math.sin(a + 0.4)); g.fill();
+  };
+  line([[x0, 0], [x1, 0]], "#999", 1); // the floor
+  g.fillStyle = "#bbb"; g.fillRect(X(f.foot[0]), Y(0), (f.foot[1] - f.foot[0]) * s, 5); // the foot
+  const seat = [Math.min(...f.seat_x), Math.max(...f.seat_x)];
+  g.fillStyle = "#a98"; g.fillRect(X(seat[0]), Y(f.seat_height), (seat[1] - seat[0]) * s, 6); // the chair
+  line([[seat[1], 0], [seat[1], f.seat_height]], "#a98", 3);
+  const p = (name) => (f[name] ? f[name][k] : null);
+  if (f.tip) line([p("shoulder"), p("tip")], "#c60", 5);
+  line([p("ankle"), p("knee"), p("hip"), p("shoulder")], "#333", 6);
+  g.fillStyle = "#333";
+  for (const j of ["ankle", "knee", "hip", "shoulder"]) { g.beginPath(); g.arc(X(p(j)[0]), Y(p(j)[1]), 4, 0, 2 * Math.PI); g.fill(); }
+  g.beginPath(); g.arc(X(p("head_centre")[0]), Y(p("head_centre")[1]), f.head_radius * s, 0, 2 * Math.PI); g.fill();
+  const com = p("com");
+  if (com && com[0] !== null) {
+    g.strokeStyle = "#06c"; g.lineWidth = 2; g.beginPath(); g.arc(X(com[0]), Y(com[1]), 6, 0, 2 * Math.PI); g.stroke();
+    line([[com[0], com[1] - 8 / s], [com[0], com[1] + 8 / s]], "#06c", 1.5);
+    line([[com[0] - 8 / s, com[1]], [com[0] + 8 / s, com[1]]], "#06c", 1.5);
+  }
+  arrow(p("feet_point"), p("feet_force"), "#2a2");
+  if (f.tip) arrow(p("tip"), p("tip_force"), "#a2a");
+  g.fillStyle = "#222"; g.font = "13px sans-serif";
+  g.fillText(`the rise at t = ${f.time_s[k].toFixed(2)} s`, 8, 16);
+  g.font = "11px sans-serif";
+  const legend = [["#333", "body"], ["#c60", "device"], ["#06c", "CoM"], ["#2a2", "feet force"], ["#a2a", "tip force"]];
+  legend.forEach(([c, label], i) => { g.fillStyle = c; g.fillRect(W - 92, 10 + 15 * i, 12, 4); g.fillStyle = "#444"; g.fillText(label, W - 76, 15 + 15 * i); });
 }
 
 function showFrame(k) {
   const result = document.getElementById("views").classList.contains("greyed") ? state.lastValid : state.last;
   if (!result) return;
-  state.frame = k;
-  const traces = figureTraces(result, Math.min(k, result.figure.time_s.length - 1));
-  Plotly.restyle("plot-figure", { x: traces.map((t) => t.x), y: traces.map((t) => t.y) }, [0, 1, 2, 3, 4, 5]);
-  document.getElementById("time").value = k;
-  document.getElementById("time-label").textContent = `${result.figure.time_s[k].toFixed(2)} s`;
+  state.frame = Math.min(k, result.figure.time_s.length - 1);
+  drawFigure(result);
+  document.getElementById("time").value = state.frame;
 }
 
 function drawTorques(result) {
-  const t = result.trajectory.time_s;
-  const traces = [];
-  const n = JOINTS.length;
-  const layout = { ...LAYOUT, title: { text: "joint torques (N·m): with device, unaided (dashed), strength band", font: { size: 13 } },
-                   xaxis: { ...AXIS, anchor: "y3", title: { text: "time (s)" } } };
-  JOINTS.forEach((j, i) => {
-    const axis = i === 0 ? "" : String(i + 1);
-    const cap = result.capacity[j];
-    const common = { xaxis: "x", yaxis: "y" + axis };
-    traces.push({ ...common, x: t, y: cap.upper, mode: "lines", line: { width: 0 }, showlegend: false, hoverinfo: "skip" });
-    traces.push({ ...common, x: t, y: cap.lower, mode: "lines", line: { width: 0 }, fill: "tonexty", fillcolor: "rgba(120,120,120,0.15)", name: "strength", showlegend: i === 0, hoverinfo: "skip" });
-    const own = result.trajectory[`${j}_tau_Nm`];
-    if (own) traces.push({ ...common, x: t, y: own, mode: "lines", name: j, line: { color: COLOURS[j], width: 2 } });
-    if (result.unaided) traces.push({ ...common, x: result.unaided.trajectory.time_s, y: result.unaided.trajectory[`${j}_tau_Nm`], mode: "lines", name: `${j} unaided`, line: { color: COLOURS[j], dash: "dash", width: 1.5 } });
-    const peak = Math.max(1, ...(own || []).map(Math.abs), ...(result.unaided ? result.unaided.trajectory[`${j}_tau_Nm`].map(Math.abs) : []));
-    const top = 1 - i / n, bottom = 1 - (i + 1) / n + 0.06;
-    layout["yaxis" + axis] = { ...AXIS, title: { text: j }, range: [-1.3 * peak, 1.3 * peak], domain: [bottom, top] };
-  });
-  Plotly.react("plot-torques", traces, layout, PLOT_OPTIONS);
+  const tr = result.trajectory;
+  const t = tr.time_s;
+  const unaided = result.unaided && result.unaided.trajectory.time_s.length === t.length ? result.unaided.trajectory : null;
+  for (const j of JOINTS) {
+    const own = tr[`${j}_tau_Nm`] || t.map(() => 0);
+    const data = [t, result.capacity[j].upper, result.capacity[j].lower, own];
+    if (unaided) data.push(unaided[`${j}_tau_Nm`]);
+    const peak = Math.max(1, ...own.map(Math.abs), ...(unaided ? unaided[`${j}_tau_Nm`].map(Math.abs) : []));
+    const id = `plot-${j}`;
+    ranges[id] = 1.3 * peak; // the torque and both ways of the strength band, N·m
+    chart(id, unaided ? "aided" : "alone", () => ({
+      title: `${j} torque (N·m); grey: the person's strength`,
+      scales: { x: { time: false }, y: { range: () => [-ranges[id], ranges[id]] } },
+      series: [
+        { label: "t (s)" },
+        { label: "strength +", stroke: "rgba(0,0,0,0)", width: 0, points: { show: false } },
+        { label: "strength −", stroke: "rgba(0,0,0,0)", width: 0, points: { show: false } },
+        { label: unaided ? "with device" : j, stroke: COLOURS[j], width: 2, points: { show: false } },
+        ...(unaided ? [{ label: "unaided", stroke: COLOURS[j], width: 1.5, dash: [6, 4], points: { show: false } }] : []),
+      ],
+      bands: [{ series: [1, 2], fill: "rgba(120,120,120,0.16)" }],
+      axes: [{}, { size: 55 }],
+    }), data);
+  }
 }
 
 function drawDevice(result) {
   const tr = result.trajectory;
   const el = document.getElementById("plot-device");
   if (!tr.device_force_N) {
-    Plotly.react(el, [], { ...LAYOUT, title: { text: "no device in this rise", font: { size: 13 } }, xaxis: AXIS, yaxis: AXIS }, PLOT_OPTIONS);
+    if (charts["plot-device"]) { charts["plot-device"].plot.destroy(); delete charts["plot-device"]; }
+    el.textContent = "no device in this rise";
     el.dataset.peak = "";
     return;
   }
-  const traces = [
-    { x: tr.time_s, y: tr.device_force_N, name: "device force (N)", mode: "lines", line: { color: "#c60", width: 2 } },
-    { x: tr.time_s, y: tr.device_length_m, name: "device length (m)", yaxis: "y2", mode: "lines", line: { color: "#555", dash: "dot" } },
-  ];
-  Plotly.react(el, traces, {
-    ...LAYOUT, title: { text: "device force and length", font: { size: 13 } },
-    xaxis: { ...AXIS, title: { text: "time (s)" } }, yaxis: { ...AXIS, title: { text: "N" }, rangemode: "tozero" },
-    yaxis2: { ...AXIS, title: { text: "m" }, overlaying: "y", side: "right" },
-  }, PLOT_OPTIONS);
+  chart("plot-device", "device", () => ({
+    title: "device force (N) and length (m)",
+    scales: { x: { time: false }, y: { range: (u, min, max) => [0, Math.max(10, max * 1.1)] }, m: {} },
+    series: [
+      { label: "t (s)" },
+      { label: "force (N)", stroke: "#c60", width: 2, scale: "y", points: { show: false } },
+      { label: "length (m)", stroke: "#555", width: 1.5, dash: [2, 3], scale: "m", points: { show: false } },
+    ],
+    axes: [{}, { scale: "y", size: 50 }, { scale: "m", side: 1, grid: { show: false }, size: 50 }],
+  }), [tr.time_s, tr.device_force_N, tr.device_length_m]);
   el.dataset.peak = String(Math.max(...tr.device_force_N));
 }
 
 function drawFeet(result) {
-  const tr = result.trajectory;
-  const s = result.summary;
-  const traces = [
-    { x: tr.time_s, y: tr.feet_grf_y_N, name: "feet vertical (N)", mode: "lines", line: { color: "#2a2", width: 2 } },
-    { x: tr.time_s, y: tr.feet_grf_x_N, name: "feet horizontal (N)", mode: "lines", line: { color: "#8c8", width: 1.5 } },
-    { x: tr.time_s, y: tr.cop_x_m, name: "CoP x (m)", yaxis: "y2", mode: "lines", line: { color: "#06c", width: 2 } },
-  ];
+  const tr = result.trajectory, s = result.summary;
   const heel = s.cop_x_window_m.min, toe = s.cop_x_window_m.max;
-  Plotly.react("plot-feet", traces, {
-    ...LAYOUT, title: { text: "feet: ground force and centre of pressure in the foot band", font: { size: 13 } },
-    xaxis: { ...AXIS, title: { text: "time (s)" } }, yaxis: { ...AXIS, title: { text: "N" } },
-    yaxis2: { ...AXIS, title: { text: "CoP (m from ankle)" }, overlaying: "y", side: "right", range: [heel - 0.05, toe + 0.05] },
-    shapes: [{ type: "rect", xref: "paper", x0: 0, x1: 1, yref: "y2", y0: heel, y1: toe, fillcolor: "rgba(0,100,200,0.08)", line: { width: 0 } }],
-  }, PLOT_OPTIONS);
+  const t = tr.time_s;
+  ranges["plot-feet"] = [heel - 0.05, toe + 0.05];
+  chart("plot-feet", "feet", () => ({
+    title: "feet: ground force (N), centre of pressure in the foot (m)",
+    scales: { x: { time: false }, y: {}, m: { range: () => ranges["plot-feet"] } },
+    series: [
+      { label: "t (s)" },
+      { label: "vertical (N)", stroke: "#2a2", width: 2, points: { show: false } },
+      { label: "horizontal (N)", stroke: "#8c8", width: 1.5, points: { show: false } },
+      { label: "CoP (m)", stroke: "#06c", width: 2, scale: "m", points: { show: false } },
+      { label: "toe", stroke: "rgba(0,0,0,0)", width: 0, scale: "m", points: { show: false } },
+      { label: "heel", stroke: "rgba(0,0,0,0)", width: 0, scale: "m", points: { show: false } },
+    ],
+    bands: [{ series: [4, 5], fill: "rgba(0,100,200,0.08)" }],
+    axes: [{}, { size: 50 }, { scale: "m", side: 1, grid: { show: false }, size: 55 }],
+  }), [t, tr.feet_grf_y_N, tr.feet_grf_x_N, tr.cop_x_m, t.map(() => toe), t.map(() => heel)]);
 }
 
 // --- exports -----------------------------------------------------------------------------
@@ -351,25 +398,28 @@ async function exporting(button, work) {
 }
 
 async function exportPng() {
-  const ids = ["plot-figure", "plot-torques", "plot-device", "plot-feet"];
-  const images = await Promise.all(ids.map(async (id) => {
-    const el = document.getElementById(id);
-    const url = await Plotly.toImage(el, { format: "png", width: el.clientWidth, height: el.clientHeight });
-    const img = new Image(); img.src = url; await img.decode(); return img;
-  }));
+  // the stick figure and every chart's canvas, laid out as on the screen, the verdict on top
+  const views = document.getElementById("views").getBoundingClientRect();
+  const canvases = Array.from(document.querySelectorAll("#views canvas"));
   const lines = Array.from(document.querySelectorAll("#verdict p")).map((p) => p.textContent);
-  const w = Math.max(images[0].width, images[2].width) + Math.max(images[1].width, images[3].width);
-  const top = 20 + 18 * lines.length;
-  const h = top + Math.max(images[0].height, images[1].height) + Math.max(images[2].height, images[3].height);
-  const canvas = document.createElement("canvas"); canvas.width = w; canvas.height = h;
-  const g = canvas.getContext("2d");
-  g.fillStyle = "#fff"; g.fillRect(0, 0, w, h);
-  g.fillStyle = "#222"; g.font = "14px sans-serif";
-  lines.forEach((line, i) => g.fillText(line, 10, 18 + 18 * i));
-  g.drawImage(images[0], 0, top); g.drawImage(images[1], images[0].width, top);
-  const row2 = top + Math.max(images[0].height, images[1].height);
-  g.drawImage(images[2], 0, row2); g.drawImage(images[3], images[2].width, row2);
-  const blob = await new Promise((resolve) => canvas.toBlob(resolve, "image/png"));
+  const ratio = window.devicePixelRatio || 1;
+  const top = 10 + 18 * lines.length;
+  const out = document.createElement("canvas");
+  out.width = Math.round(views.width * ratio); out.height = Math.round((views.height + top) * ratio);
+  const g = out.getContext("2d");
+  g.scale(ratio, ratio);
+  g.fillStyle = "#fff"; g.fillRect(0, 0, views.width, views.height + top);
+  g.fillStyle = "#222"; g.font = "13px sans-serif";
+  lines.forEach((line, i) => g.fillText(line, 6, 16 + 18 * i));
+  for (const c of canvases) {
+    const r = c.getBoundingClientRect();
+    if (r.width && r.height) g.drawImage(c, r.left - views.left, r.top - views.top + top, r.width, r.height);
+  }
+  for (const title of document.querySelectorAll("#views .u-title")) {
+    const r = title.getBoundingClientRect();
+    g.fillStyle = "#222"; g.font = "12px sans-serif"; g.fillText(title.textContent, r.left - views.left + 8, r.top - views.top + top + 13);
+  }
+  const blob = await new Promise((resolve) => out.toBlob(resolve, "image/png"));
   download(blob, `${state.request.scenario}-view.png`);
 }
 
