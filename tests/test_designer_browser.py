@@ -18,9 +18,12 @@ import sys
 import threading
 import time
 import urllib.parse
+import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
+from PIL import Image
 from test_report_browser import FLAGS, _chromium
 
 from sitstand.designer.app import create_app
@@ -124,6 +127,15 @@ def test_the_designer_page(server, tmp_path):
                  "2", "--json"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                 text=True)
 
+            with page.expect_download(timeout=120000) as download:
+                page.click("#export-zip")
+            zip_path = tmp_path / "results.zip"
+            download.value.save_as(zip_path)
+            with page.expect_download() as download:
+                page.click("#export-png")
+            png_path = tmp_path / "view.png"
+            download.value.save_as(png_path)
+
             # --- an impossible setting: a knee at 5 % strength, held within strength ------
             _set(page, "strength.knee", 0.05)
             _set(page, "capacity", True)
@@ -167,7 +179,20 @@ def test_the_designer_page(server, tmp_path):
                 assert reproduced["peak_abs_torque_Nm"][joint] == pytest.approx(value, rel=1e-6)
             assert reproduced["dynamic_effort"] == pytest.approx(first["dynamic_effort"],
                                                                  rel=1e-6)
+            # the zip holds the folder the command writes, file for file
+            with zipfile.ZipFile(zip_path) as z:
+                names = {n.split("/", 1)[1] for n in z.namelist()}
+                zipped = json.loads(z.read("unaided/summary.json"))
+            written = {str(p.relative_to(tmp_path / "cli")) for p in (tmp_path / "cli").rglob("*")
+                       if p.is_file()}
+            assert names == written
+            assert zipped["peak_abs_torque_Nm"] == pytest.approx(reproduced["peak_abs_torque_Nm"],
+                                                                 rel=1e-6)
         finally:
             browser.close()
     assert problems == []
+    with Image.open(png_path) as image:  # the view: the figure and the charts, not blank
+        assert image.width > 800 and image.height > 500
+        pixels = np.asarray(image.convert("L"), dtype=float)
+    assert pixels.std() > 20 and (pixels < 128).mean() > 0.005
     assert app.state.pool.pending() == 0
