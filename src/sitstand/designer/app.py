@@ -103,6 +103,10 @@ class Guard:
             await _error(refused[1], refused[0])(scope, receive, send)
 
 
+class TooLarge(InputError):
+    """A request body over the size limit (HTTP 413)."""
+
+
 async def _body(request: Request) -> bytes:
     """The body, refused past the size limit while it streams in (a missing or false
     Content-Length does not get around it)."""
@@ -110,7 +114,7 @@ async def _body(request: Request) -> bytes:
     async for chunk in request.stream():
         size += len(chunk)
         if size > MAX_REQUEST_BYTES:
-            raise InputError(f"request: larger than {MAX_REQUEST_BYTES} bytes")
+            raise TooLarge(f"request: larger than {MAX_REQUEST_BYTES} bytes")
         chunks.append(chunk)
     return b"".join(chunks)
 
@@ -177,7 +181,7 @@ def create_app(bases: dict[str, Base], *, token: str | None = None,
         try:
             _, result = await run(request, "solve")
         except InputError as exc:
-            return _error(str(exc))
+            return _error(str(exc), 413 if isinstance(exc, TooLarge) else 400)
         except WorkerError as exc:
             return _worker_error(exc)
         if result is SUPERSEDED:
