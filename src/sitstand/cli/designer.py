@@ -4,12 +4,23 @@ from __future__ import annotations
 
 import ipaddress
 import secrets
+import socket
 
 import click
 
 from sitstand.cli import cli
 from sitstand.errors import InputError
 from sitstand.io import interrupt
+
+
+def _own_names() -> list[str]:
+    """This machine's host name, full name and addresses (for a server on every interface)."""
+    names = {socket.gethostname(), socket.getfqdn(), "127.0.0.1", "localhost"}
+    try:
+        names.update(socket.gethostbyname_ex(socket.gethostname())[2])
+    except OSError:
+        pass
+    return sorted(names)
 
 
 def _loopback(host: str) -> bool:
@@ -56,6 +67,8 @@ def designer(port: int, host: str, scenario_name: str | None, workers: int) -> N
     if _loopback(host):
         hosts += [f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}"]
     else:
+        if host in ("0.0.0.0", "::"):  # every interface: the names others reach it by
+            hosts += [f"{name}:{port}" for name in _own_names()]
         click.echo(f"warning: --host {host}: the designer is reachable from other machines "
                    "on the network; it has no login beyond the page's token", err=True)
     token = secrets.token_urlsafe(24)

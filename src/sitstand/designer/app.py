@@ -246,7 +246,8 @@ def create_app(bases: dict[str, Base], *, token: str | None = None,
                 tasks.add(task)
                 task.add_done_callback(tasks.discard)
         except WebSocketDisconnect:
-            pass
+            for task in tasks:  # the page has gone: its waiting job need not run
+                task.cancel()
 
     routes = [
         Route("/", index),

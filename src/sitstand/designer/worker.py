@@ -120,7 +120,11 @@ class Solver:
             prediction, twin, info = self.solve(session, design)
             return prediction_json(prediction, twin, design.goal, info)
         if kind == "zip":
-            prediction, _, _ = self.solve(session, design)
+            kept = self.last.get((session, "main"))
+            if kept is not None and kept[1].scenario.source_text == design.scenario.source_text:
+                prediction = kept[1]  # the rise on the page, as it is
+            else:
+                prediction, _, _ = self.solve(session, design)
             return results_zip(prediction)
         raise ValueError(f"unknown job kind {kind!r}")
 
