@@ -25,6 +25,7 @@ A fixed stiffness and ground point make a slider move a change of the NLP's para
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 from dataclasses import dataclass, field, replace
@@ -245,7 +246,7 @@ def _parse(data: dict[str, Any]) -> Scenario:
 def _unaided_data(aided: dict[str, Any]) -> dict[str, Any]:
     """The table of :func:`sitstand.scenarios.predict.unaided_twin`: the ``unaided``
     preset with the aided table's subject, task, limits, discretisation, starts and seed."""
-    data = copy.deepcopy(load_base("unaided").data)
+    data = copy.deepcopy(_unaided_preset())
     for key in ("subject", "boundary", "duration_s", "duration_range_s", "limits", "segments",
                 "samples", "starts", "seed"):
         if key in aided:
@@ -255,6 +256,12 @@ def _unaided_data(aided: dict[str, Any]) -> dict[str, Any]:
     data["name"] = f"{aided.get('name', 'designer')}-unaided"
     data["description"] = f"The unaided rise of {aided.get('name', 'the design')}'s task."
     return data
+
+
+@functools.cache
+def _unaided_preset() -> dict[str, Any]:
+    """The ``unaided`` preset's table, read once (a file read and a parse: ~6 ms)."""
+    return load_base("unaided").data
 
 
 def _show(value: Any) -> str:
