@@ -101,7 +101,8 @@ function control(c) {
       known.title = "given (else unknown: the strength model's 18-25 group)";
       known.addEventListener("change", () => { input.disabled = !known.checked; const v = known.checked ? +input.value : undefined; show(v); changed(c.key, v); });
       input.disabled = !known.checked;
-      row.appendChild(input); row.appendChild(out); row.appendChild(known);
+      label.prepend(known); // the tick box before the name: the row keeps its three cells
+      row.appendChild(input); row.appendChild(out);
       input.id = id; input.dataset.key = c.key;
       return row;
     }
