@@ -261,3 +261,48 @@ def test_the_command_refuses_bad_input_in_one_line():
         out, err = proc.communicate(timeout=60)
         assert proc.returncode == 2, (args, err)
         assert err.count("\n") == 1 and err.startswith("error:") and needle in err, err
+
+
+def _fake(name, peaks, use, effort, status="solved"):
+    """A prediction as verdict_lines reads it (summary numbers, status, checks)."""
+    from types import SimpleNamespace
+
+    summary = {"first_failed_check": "feet centre of pressure in the foot: 0.3 m",
+               "solver": {"message": "Converged"}, "feet": "contact",
+               "capacity_use_pct": use, "capacity_use_peak_at_s": {j: 0.1 for j in use},
+               "peak_abs_torque_Nm": peaks, "dynamic_effort_human_joints": effort,
+               "peak_device_force_N": 300.0, "device_peak_body_weight_share": 0.4}
+    return SimpleNamespace(summary=summary, status=status, success=status == "solved",
+                           checks=[SimpleNamespace(applies=True)] * 4,
+                           scenario=SimpleNamespace(name=name))
+
+
+def test_the_verdict_judges_the_goal_against_the_unaided_rise():
+    from sitstand.designer.results import verdict_lines
+
+    unaided = _fake("unaided", {"ankle": 10.0, "knee": 200.0, "hip": 100.0},
+                    {"ankle": 20.0, "knee": 120.0, "hip": 80.0}, 1000.0)
+    lower = _fake("aided", {"ankle": 9.0, "knee": 150.0, "hip": 90.0},
+                  {"ankle": 18.0, "knee": 90.0, "hip": 70.0}, 800.0)
+    higher = _fake("aided", {"ankle": 12.0, "knee": 150.0, "hip": 90.0},
+                   {"ankle": 25.0, "knee": 101.0, "hip": 70.0}, 800.0)
+    lines = verdict_lines(lower, unaided, "no-joint-higher")
+    assert lines[0].startswith("aided: physically valid — all 4 physical checks")
+    assert lines[1].startswith("Within the person's strength")
+    assert "knee -25 %" in lines[2] and "effort -20 %" in lines[2] and "300 N" in lines[2]
+    assert lines[3] == "Goal no-joint-higher: met, no joint's peak torque is above unaided."
+    lines = verdict_lines(higher, unaided, "no-joint-higher")
+    assert lines[1].startswith("Beyond the person's strength at the knee: 101 %")
+    assert lines[3] == "Goal no-joint-higher: not met, ankle peak above unaided."
+    assert verdict_lines(lower, unaided, "within-capacity")[3].startswith(
+        "Goal within-capacity: met")
+    assert verdict_lines(higher, unaided, "within-capacity")[3].startswith(
+        "Goal within-capacity: not met — the rise uses 101 % of the knee's strength")
+    assert verdict_lines(lower, unaided, "min-effort")[3] == \
+        "Goal min-effort: the effort is 80 % of unaided."
+    invalid = _fake("aided", lower.summary["peak_abs_torque_Nm"],
+                    lower.summary["capacity_use_pct"], 800.0, status="physically_invalid")
+    assert verdict_lines(invalid, unaided, "min-effort") == [
+        "aided: physically invalid — feet centre of pressure in the foot: 0.3 m"]
+    failed = _fake("aided", {}, {}, 0.0, status="infeasible")
+    assert verdict_lines(failed, unaided, None) == ["aided: infeasible: Converged"]
