@@ -254,13 +254,18 @@ def test_the_command_serves_until_ctrl_c():
 
 
 def test_the_command_refuses_bad_input_in_one_line():
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
     for args, needle in ((["--scenario", "nope"], "--scenario"),
+                         (["--port", str(busy.getsockname()[1])], "in use"),
                          (["--port", "0"], "--port"),
                          (["--host", "a b"], "--host")):
         proc = _command("designer", *args)
         out, err = proc.communicate(timeout=60)
         assert proc.returncode == 2, (args, err)
         assert err.count("\n") == 1 and err.startswith("error:") and needle in err, err
+    busy.close()
 
 
 def _fake(name, peaks, use, effort, status="solved"):

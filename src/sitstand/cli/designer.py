@@ -23,6 +23,23 @@ def _own_names() -> list[str]:
     return sorted(names)
 
 
+def _check_free(host: str, port: int) -> None:
+    """Refuse, in one line, an address that cannot be served (a port in use, an address
+    not of this machine) before anything starts."""
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except OSError as exc:
+        raise InputError(f"--host: {host}: {exc.strerror or exc}") from None
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn binds
+        try:
+            s.bind(address)
+        except OSError as exc:
+            raise InputError(f"--port: cannot serve on {host}:{port}: "
+                             f"{exc.strerror or exc}") from None
+
+
 def _loopback(host: str) -> bool:
     if host == "localhost":
         return True
@@ -56,6 +73,7 @@ def designer(port: int, host: str, scenario_name: str | None, workers: int) -> N
 
     if not host.strip() or any(c.isspace() for c in host):
         raise InputError(f"--host: not an address: {host!r}")
+    _check_free(host, port)
     bases = default_bases(scenario_name)
     initial = load_base(scenario_name).name if scenario_name else None
     import uvicorn
@@ -82,5 +100,3 @@ def designer(port: int, host: str, scenario_name: str | None, workers: int) -> N
     except KeyboardInterrupt:
         pass
     interrupt.reset()  # a Ctrl-C is how the designer is meant to stop: exit 0
-    if not server.started:
-        raise InputError(f"--port: could not serve on {shown}:{port} (in use, or not allowed)")
