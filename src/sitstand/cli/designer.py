@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ipaddress
 import secrets
+import signal
 import socket
 
 import click
@@ -95,8 +96,14 @@ def designer(port: int, host: str, scenario_name: str | None, workers: int) -> N
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", ws="websockets-sansio",
                             lifespan="on", ws_max_size=65536)
     server = uvicorn.Server(config)
+    # Ctrl-C: uvicorn shuts down (the workers too), restores the handler it found and
+    # raises the SIGINT again; the handler it finds is a no-op, so that the stop it was
+    # asked for is not reported as an interrupted run (exit 0, no traceback).
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: None)
     try:
-        server.run()  # Ctrl-C: uvicorn shuts down (the workers too), then re-raises SIGINT
+        server.run()
     except KeyboardInterrupt:
         pass
-    interrupt.reset()  # a Ctrl-C is how the designer is meant to stop: exit 0
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    interrupt.reset()
