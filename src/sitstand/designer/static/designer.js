@@ -29,7 +29,7 @@ const CONTROLS = [
 
 const state = {
   request: null, seq: 0, drawnSeq: 0, lastValid: null, last: null, socket: null,
-  sentAt: {}, timings: [], phases: [], frame: 0, playing: false, errors: [],
+  sentAt: {}, timings: [], phases: [], lastShown: null, frame: 0, playing: false, errors: [],
 };
 window.designer = state; // for tests and the curious
 
@@ -210,12 +210,25 @@ function chart(id, shape, makeOpts, data) {
   if (kept) kept.plot.destroy();
   el.textContent = "";
   const opts = makeOpts();
-  const plot = new uPlot({ width, height, legend: { show: true, live: false }, cursor: { sync: { key: "t" } }, ...opts }, data, el);
+  const hooks = { draw: [timeCursor] };
+  const plot = new uPlot({ width, height, legend: { show: true, live: false }, cursor: { sync: { key: "t" } }, hooks, ...opts }, data, el);
   charts[id] = { plot, shape };
   return plot;
 }
 
+function timeCursor(u) {
+  // the stick figure's instant, as a vertical line on every chart
+  const shown = state.lastShown;
+  if (!shown) return;
+  const times = shown.figure.time_s;
+  const x = Math.round(u.valToPos(times[Math.min(state.frame, times.length - 1)], "x", true));
+  const g = u.ctx;
+  g.save(); g.strokeStyle = "rgba(0,0,0,0.35)"; g.lineWidth = 1; g.setLineDash([3, 3]);
+  g.beginPath(); g.moveTo(x, u.bbox.top); g.lineTo(x, u.bbox.top + u.bbox.height); g.stroke(); g.restore();
+}
+
 function draw(result, greyed) {
+  state.lastShown = result;
   document.getElementById("views").classList.toggle("greyed", greyed);
   if (!greyed) showVerdict(result.verdict, true);
   drawFigure(result);
@@ -296,6 +309,7 @@ function showFrame(k) {
   if (!result) return;
   state.frame = Math.min(k, result.figure.time_s.length - 1);
   drawFigure(result);
+  for (const c of Object.values(charts)) c.plot.redraw(false, false);
   document.getElementById("time").value = state.frame;
 }
 
