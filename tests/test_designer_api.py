@@ -131,6 +131,8 @@ def test_security_rules(client):
                        headers={**H, "X-Sitstand-Session": "../x"}).status_code == 400
     page = client.get("/")
     assert page.status_code == 200 and TOKEN in page.text
+    policy = page.headers["content-security-policy"]  # its own scripts only, never framed
+    assert "script-src 'self'" in policy and "frame-ancestors 'none'" in policy
     assert client.get("/", headers={"Host": "evil.example"}).status_code == 400
     from starlette.websockets import WebSocketDisconnect
 

@@ -53,6 +53,13 @@ from sitstand.errors import InputError
 STATIC = Path(str(resources.files("sitstand") / "designer" / "static"))
 SESSION = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 TOKEN_HEADER = "x-sitstand-token"
+PAGE_HEADERS = {
+    "Content-Security-Policy": "default-src 'self'; script-src 'self'; connect-src 'self'; "
+                               "img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; "
+                               "frame-ancestors 'none'; base-uri 'none'; form-action 'none'",
+    "X-Content-Type-Options": "nosniff",
+    "Referrer-Policy": "no-referrer",
+}
 
 
 def _error(message: str, status: int = 400) -> JSONResponse:
@@ -157,7 +164,8 @@ def create_app(bases: dict[str, Base], *, token: str | None = None,
             pool.close()
 
     async def index(request: Request) -> Response:
-        return HTMLResponse(page, headers={"Cache-Control": "no-store"})
+        # the page runs only its own scripts, talks only to this server, is never framed
+        return HTMLResponse(page, headers={"Cache-Control": "no-store", **PAGE_HEADERS})
 
     async def health(request: Request) -> Response:
         return JSONResponse({"ok": True})

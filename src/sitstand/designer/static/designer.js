@@ -453,6 +453,7 @@ function start() {
     state.request = JSON.parse(JSON.stringify(CONFIG.bases[select.value].defaults));
     buildControls(); toHash(); send();
   });
+  document.getElementById("controls").addEventListener("submit", (e) => e.preventDefault());
   buildControls();
   toHash();
   document.getElementById("time").addEventListener("input", (e) => { state.playing = false; showFrame(+e.target.value); });
