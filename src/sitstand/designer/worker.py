@@ -132,7 +132,7 @@ class Solver:
 def results_zip(prediction: Any) -> bytes:
     """The results folder ``sitstand predict`` writes for this prediction
     (:func:`sitstand.report.write_results`), zipped: the folder's name is the scenario's."""
-    from sitstand.cli.predict import solver_log
+    from sitstand.api import solver_log
     from sitstand.report import write_results
     from sitstand.report.prediction import run_result
 
