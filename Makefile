@@ -22,7 +22,7 @@ lint: $(STAMP)
 	$(BIN)/mypy src
 
 test: lint chromium docs
-	$(BIN)/python -m pytest --cov=sitstand --cov-report=term
+	$(BIN)/python -m pytest --cov=sitstand --cov-report=term --durations=25
 
 # The documentation site (mkdocs.yml): the docs/ pages and the API reference from the
 # docstrings, into build/docs; --strict makes every warning an error (about 6 s).

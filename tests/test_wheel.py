@@ -96,7 +96,9 @@ def test_the_wheel_installs_in_a_fresh_venv_and_runs_the_demo(wheel, tmp_path):
     assert Path(where[0]).is_relative_to(Path(own)), f"imported {where[0]}, not the wheel's"
     assert where[1] == _version()
 
-    proc = _run([str(venv / "bin" / "sitstand"), "demo", "--out", "demo"], cwd=work)
+    # One start a rise: the wheel's contents are under test here, not the multistart.
+    proc = _run([str(venv / "bin" / "sitstand"), "demo", "--out", "demo", "--starts", "1"],
+                cwd=work)
     assert "report: demo/report.html" in proc.stdout
     out = work / "demo"
     for name in ("report.html", "comparison.json", "unaided/trajectory.csv",

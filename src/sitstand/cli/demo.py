@@ -34,8 +34,10 @@ def minimum_jerk_rise(duration: float, samples: int) -> tuple[np.ndarray, ...]:
 @click.option("--out", default="out/demo", show_default=True, help="Folder for the results.")
 @click.option("--overwrite", is_flag=True,
               help="Replace an existing results folder (only one sitstand wrote).")
+@click.option("--starts", type=click.IntRange(1, 200), default=None,
+              help="Multistart count of each rise (default: the preset's, 8).")
 @click.pass_context
-def demo(ctx: click.Context, out: str, overwrite: bool) -> None:
+def demo(ctx: click.Context, out: str, overwrite: bool, starts: int | None) -> None:
     """Compare the rise with and without the device for the default subject
     (70 kg, 1.75 m, male) and print where the report is.
 
@@ -47,4 +49,4 @@ def demo(ctx: click.Context, out: str, overwrite: bool) -> None:
 
     ctx.invoke(compare, out_dir=out, overwrite=overwrite, device="spring", scenario_file=None,
                subject_file=None, mass=None, height=None, sex=None, age=None, strength=(),
-               starts=None, frames=40, quiet=False, as_json=False)
+               starts=starts, frames=40, quiet=False, as_json=False)
