@@ -83,6 +83,12 @@ from sitstand.optimize import (
     torque_limits,
     window,
 )
+from sitstand.scenarios.assist import (
+    assist_constraints,
+    assist_design,
+    helper_forces,
+    knee_assist,
+)
 from sitstand.scenarios.scenario import HUMAN_JOINTS, Boundary, Scenario
 
 _NO_BOUNDARY = Boundary(*(np.zeros(3) for _ in range(4)))
@@ -130,7 +136,7 @@ def scenario_model(scenario: Scenario) -> ScenarioModel:
     if scenario.model == "human":
         signals, values = _unaided_signals(scenario, body)
         closed = None
-        design: tuple[DesignVariable, ...] = ()
+        design: tuple[DesignVariable, ...] = assist_design(scenario.assist)
         closure_fn = None
     else:
         check_reach(scenario, body)
@@ -193,7 +199,9 @@ def parameters_for(scenario: Scenario) -> np.ndarray:
     foot = body.foot
     feet = [body.feet_mass_kg, foot.com_x_m, foot.ankle_height_m, -lo, hi]
     strength = [capacity_coefficients(j, scenario.subject) for j in HUMAN_JOINTS]
-    return np.concatenate([numbers, feet, spring, caps, *strength])
+    # a helper's lift is timed over the (fixed) duration
+    timing = [scenario.duration_s] if scenario.assist and scenario.assist.kind == "helper" else []
+    return np.concatenate([numbers, feet, spring, caps, *strength, timing])
 
 
 def _strength_signal(scenario: Scenario, q: Any, qd: Any, tau_human: Any) -> tuple[Any, Any]:
@@ -268,24 +276,48 @@ def _unaided_signals(scenario: Scenario, body: ThreeLinkBody) -> tuple[ca.Functi
     chain = human_chain(body)
     chain_sym, p_chain = symbolic_copy(chain)
     q, qd, qdd = (ca.SX.sym(k, 3) for k in ("q", "qd", "qdd"))
-    result = rnea(chain_sym, q, qd, qdd)
+    # Assistance without a loop (issue 17, :mod:`sitstand.scenarios.assist`): a helper's
+    # lift is an external force on the HAT, a knee exoskeleton a torque at the knee.
+    assist = scenario.assist
+    n_z = len(assist_design(assist))
+    z = ca.SX.sym("z", n_z)
+    t, duration = ca.SX.sym("t"), ca.SX.sym("duration")
+    extra_in: list[Any] = [z] if n_z else []
+    extra_names = ["z"] if n_z else []
+    p_timing: list[Any] = []
+    external: list[Any] = []
+    assist_out: list[Any] = []
+    assist_names: list[str] = []
+    if assist is not None and assist.kind == "helper":
+        external, force = helper_forces(assist, z, t, duration)
+        extra_in.append(t)
+        extra_names.append("t")
+        p_timing.append(duration)
+        assist_out, assist_names = [force], ["helper_force"]
+    result = rnea(chain_sym, q, qd, qdd, external)
+    tau = result.tau
+    if assist is not None and assist.kind != "helper":
+        extension = knee_assist(assist, q, tau, z)
+        tau = tau + ca.vertcat(0, extension, 0)  # the person's share (θ2 is flexion)
+        assist_out, assist_names = [extension], ["assist_torque"]
     g = ca.vertcat(*[chain_sym.gravity[k] for k in range(3)])
     grf, moment, margin, p_feet = _feet_signals(result.forces[0], result.moments[0], g)
     effort = [HUMAN_JOINTS.index(j) for j in scenario.effort_joints]
-    tau_human = result.tau * ca.DM([1.0 if j in scenario.actuated else 0.0 for j in HUMAN_JOINTS])
+    tau_human = tau * ca.DM([1.0 if j in scenario.actuated else 0.0 for j in HUMAN_JOINTS])
     caps = ca.SX.sym("torque_capacity", 3)
     use, p_strength = _strength_signal(scenario, q, qd, tau_human)
-    outputs = [result.tau[effort], tau_human, tau_human / caps, grf, moment, margin,
-               centre_of_mass(chain_sym, q)[:2]]
-    names = ["tau", "tau_human", "torque_use", "grf", "ground_moment", "cop_margin", "com"]
+    outputs = [tau[effort], tau_human, tau_human / caps, grf, moment, margin,
+               centre_of_mass(chain_sym, q)[:2], *assist_out]
+    names = ["tau", "tau_human", "torque_use", "grf", "ground_moment", "cop_margin", "com",
+             *assist_names]
     if use is not None:
         outputs.append(use)
         names.append("strength_margin")
     function = ca.Function(
         "unaided_signals",
-        [q, qd, qdd, ca.vertcat(p_chain, *p_feet, caps, *p_strength)],
+        [q, qd, qdd, ca.vertcat(p_chain, *p_feet, caps, *p_strength, *p_timing), *extra_in],
         outputs,
-        ["q", "qd", "qdd", "p"],
+        ["q", "qd", "qdd", "p", *extra_names],
         names,
     )
     return function, parameters_for(scenario)
@@ -441,7 +473,7 @@ def _aided_signals(
 
 
 def _constraints(scenario: Scenario, closed: ClosedChain | None) -> list[Any]:
-    out: list[Any] = []
+    out: list[Any] = list(assist_constraints(scenario))
     if scenario.limits.torque_max:
         # |tau / capacity| <= 1 with the capacity an NLP parameter: a weaker or stronger
         # joint re-solves the same build.

@@ -110,6 +110,44 @@ class Device:
     rod_mass_kg: float = 0.4
 
 
+ASSIST_KINDS = ("knee-spring", "knee-powered", "helper")
+"""Assistance on the 3R human (``[assist] kind``; :mod:`sitstand.scenarios.model`)."""
+
+
+@dataclass(frozen=True)
+class Assist:
+    """Help for the open 3R human that needs no loop (issue 17): a knee exoskeleton or a
+    helper's lift.
+
+    Attributes:
+        kind: ``"knee-spring"`` — a torsional spring at the knee (both legs together) that
+            engages once the knee flexes beyond an engagement angle: extension torque
+            ``k · softplus(θ2 − θe)`` (softplus width ``SPRING_EDGE_RAD``: a smooth
+            engagement), at most ``torque_max_Nm``; stiffness k and engagement θe are
+            design variables within their ranges (a range of one value fixes one);
+            ``"knee-powered"`` — a motor at the knee giving at each instant as much of the
+            knee's torque as it can, up to ``torque_max_Nm`` (the effort-optimal use of a
+            bounded torque; the person supplies the rest);
+            ``"helper"`` — a helper's lift at a point of the HAT ``point_from_hip_m`` along
+            it from the hip (default: a gait belt at the waist): a force of at most
+            ``force_max_N`` within ``cone_half_angle_deg`` of vertical; magnitude and
+            direction are piecewise linear in time through ``knots`` equally spaced knots,
+            all design variables.
+        stiffness_range_Nm_rad, engagement_range_deg: the spring's design ranges.
+        torque_max_Nm: the exoskeleton's largest torque, both knees together, N·m.
+        force_max_N, cone_half_angle_deg, point_from_hip_m, knots: the helper's lift.
+    """
+
+    kind: Literal["knee-spring", "knee-powered", "helper"]
+    stiffness_range_Nm_rad: tuple[float, float] = (0.0, 200.0)
+    engagement_range_deg: tuple[float, float] = (0.0, 110.0)
+    torque_max_Nm: float = 40.0
+    force_max_N: float = 200.0
+    cone_half_angle_deg: float = 30.0
+    point_from_hip_m: float = 0.10
+    knots: int = 5
+
+
 @dataclass(frozen=True)
 class Scenario:
     """One prediction to make.
@@ -167,6 +205,7 @@ class Scenario:
     cop_x_window_m: tuple[float, float] | None = None
     feet_friction_mu: float = FEET_FRICTION_MU
     design_goal: str = "min-effort"
+    assist: Assist | None = None
 
     def with_subject(self, subject: Subject) -> Scenario:
         return replace(self, subject=subject)
@@ -195,6 +234,7 @@ TOP = {
     "seed",
     "feet",
     "design",
+    "assist",
 }
 
 
@@ -444,6 +484,17 @@ def parse_scenario(
     if "design" in data and device is None:
         raise InputError(f"{s}: design: only for model = 'human-device'")
 
+    assist = None
+    if "assist" in data:
+        if model != "human":
+            raise InputError(f"{s}: assist: only for model = 'human'")
+        assist = _assist(data["assist"], f"{s}: assist")
+        if assist.kind == "helper" and duration_range is not None:
+            raise InputError(
+                f"{s}: duration_range_s: the helper's lift is timed over a fixed duration; "
+                "give duration_s only"
+            )
+
     scenario = Scenario(
         name=_label(data.get("name", default_name), f"{s}: name"),
         model=model,
@@ -467,6 +518,7 @@ def parse_scenario(
         cop_x_window_m=cop_window,
         feet_friction_mu=feet_mu,
         design_goal=goal,
+        assist=assist,
     )
     check_scenario(scenario, s)
     return scenario
@@ -550,6 +602,53 @@ def _device(table: Any, where: str) -> Device:
                     f"{where}.{key}: must be within {low:g}-{high:g} {unit}, got {x:g}"
                 )
     return Device(**values)
+
+
+def _assist(table: Any, where: str) -> Assist:
+    inputs.table(table, where)
+    inputs.known(table, set(Assist.__dataclass_fields__), where)
+    kind = table.get("kind")
+    if kind not in ASSIST_KINDS:
+        raise InputError(f"{where}.kind: must be one of {', '.join(ASSIST_KINDS)}, got {kind!r}")
+    values: dict[str, Any] = {"kind": kind}
+    for key, (low, high, unit) in ASSIST_BOUNDS.items():
+        if key not in table:
+            continue
+        if key.endswith("_range_Nm_rad") or key.endswith("_range_deg"):
+            # [low, high], low = high allowed: a fixed stiffness or engagement
+            low_high = inputs.vector(table[key], 2, f"{where}.{key}")
+            if low_high[0] > low_high[1]:
+                raise InputError(f"{where}.{key}: low {low_high[0]:g} is above high "
+                                 f"{low_high[1]:g}")
+            value: Any = (float(low_high[0]), float(low_high[1]))
+            ends = value
+        elif key == "knots":
+            value = inputs.integer(table[key], f"{where}.{key}", int(low), int(high))
+            ends = (value,)
+        else:
+            value = inputs.number(table[key], f"{where}.{key}")
+            ends = (value,)
+        for x in ends:
+            if not low <= x <= high:
+                raise InputError(
+                    f"{where}.{key}: must be within {low:g}-{high:g} {unit}, got {x:g}"
+                )
+        values[key] = value
+    return Assist(**values)
+
+
+ASSIST_BOUNDS = {
+    "stiffness_range_Nm_rad": (0.0, 2000.0, "N·m/rad"),
+    "engagement_range_deg": (-5.0, 150.0, "deg"),
+    "torque_max_Nm": (0.0, 500.0, "N·m"),
+    "force_max_N": (0.0, 2000.0, "N"),
+    "cone_half_angle_deg": (0.0, 89.0, "deg"),
+    "point_from_hip_m": (0.0, 1.0, "m"),
+    "knots": (2, 20, ""),
+}
+"""Plausible assistance: springs of at most 2000 N·m/rad engaging within the knee's range,
+at most 500 N·m at the knees (exoskeletons reach 20-140), a lift of at most 2 kN within
+89° of vertical at a point within a metre of the hip, 2-20 time knots."""
 
 
 DEVICE_BOUNDS = {

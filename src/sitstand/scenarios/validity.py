@@ -139,6 +139,7 @@ def audit(
         checks.append(_within("device stroke", t, signals["device_length"][:, 0], lo, hi, "m",
                               LENGTH_TOL_M))
         checks.append(_closure(model, t, signals["q_full"], parameters, design))
+    checks += _assist_checks(scenario, t, signals)
     if scenario.limits.torque_max:
         checks.append(_capacities(scenario, t, signals["tau_human"]))
     if scenario.limits.capacity:
@@ -286,3 +287,25 @@ def _strength(scenario: Scenario, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
     return Check("joint torques within strength", ok, float(use[i, k]), 1.0, _at(t, i),
                  "(|tau|/strength)", True,
                  f"{HUMAN_JOINTS[k]} at {100 * use[i, k]:.1f} % of its strength")
+
+
+def _assist_checks(scenario: Scenario, t: np.ndarray,
+                   signals: dict[str, np.ndarray]) -> list[Check]:
+    """A knee exoskeleton's torque within its bound (a spring only extends); a helper's
+    force within its bound and its cone about vertical (issue 17)."""
+    assist = scenario.assist
+    if assist is None:
+        return []
+    if assist.kind == "helper":
+        force = signals["helper_force"]
+        size = np.hypot(force[:, 0], force[:, 1])
+        return [
+            _within("helper force (at most force_max_N)", t, size, 0.0, assist.force_max_N,
+                    "N", FORCE_TOL_N),
+            _friction("helper force within its cone", t, force[:, 0], force[:, 1],
+                      float(np.tan(np.radians(assist.cone_half_angle_deg))), True),
+        ]
+    low = 0.0 if assist.kind == "knee-spring" else -assist.torque_max_Nm
+    return [_within("knee exoskeleton torque (within torque_max_Nm)", t,
+                    signals["assist_torque"][:, 0], low, assist.torque_max_Nm, "N·m",
+                    MOMENT_TOL_NM)]
