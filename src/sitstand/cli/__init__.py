@@ -96,5 +96,6 @@ from sitstand.cli import inverse_dynamics as _inverse_dynamics  # noqa: E402,F40
 from sitstand.cli import model as _model  # noqa: E402,F401
 from sitstand.cli import predict as _predict  # noqa: E402,F401
 from sitstand.cli import segment as _segment  # noqa: E402,F401
+from sitstand.cli import strategies as _strategies  # noqa: E402,F401
 from sitstand.cli import sweep as _sweep  # noqa: E402,F401
 from sitstand.cli import validate as _validate  # noqa: E402,F401

@@ -1,0 +1,207 @@
+"""The support strategies side by side, for one person and one task (issue 17).
+
+The study's Fig. 4.1 sketches several ways to help someone stand up and models one, the
+device. This module predicts the same rise (the ``unaided`` preset's boundary
+conditions, duration, joint ranges and discretisation, the same subject) with each
+strategy and compares it with the unaided rise:
+
+==============  =========================================  ==================================
+strategy        preset                                     load it puts elsewhere
+==============  =========================================  ==================================
+``knee-assist`` ``knee-assist``: knee exoskeleton spring   the exoskeleton's knee torque
+``helper``      ``helper``: a lift at a gait belt           the helper's force
+``device``      ``aided-spring``: the study's device        the push under the armpits
+==============  =========================================  ==================================
+
+Each entry of :func:`strategy_table` has exactly the issue's keys; reductions are in per
+cent of the unaided rise (positive: the strategy lowers it), as
+:func:`sitstand.scenarios.predict.comparison` computes them. ``arm_load_body_weight_share``
+is the largest force the strategy puts on the upper body from outside, over body weight:
+the device's ground force (it pushes under the armpits), the helper's lift; 0 for the
+knee exoskeleton (its load is a knee torque, reported in the details).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from sitstand.body.human import Subject, three_link_body
+from sitstand.scenarios.predict import (
+    GRAVITY,
+    Prediction,
+    Predictor,
+    comparison,
+    prepare,
+)
+from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, check_scenario, load_scenario
+
+STRATEGIES = {"knee-assist": "knee-assist", "helper": "helper", "device": "aided-spring"}
+"""Strategy name -> its preset."""
+
+TABLE_KEYS = ("strategy", "status", "knee_peak_reduction_pct", "hip_peak_reduction_pct",
+              "ankle_peak_reduction_pct", "effort_reduction_pct", "arm_load_body_weight_share",
+              "valid")
+"""The keys of every ``strategies.json`` entry (issue 17), in this order."""
+
+
+@dataclass
+class StrategyRun:
+    """One strategy's solved rise.
+
+    Attributes:
+        name: the strategy.
+        prediction: its prediction.
+        predictor: what solved it (to evaluate its signals).
+    """
+
+    name: str
+    prediction: Prediction
+    predictor: Predictor
+
+
+def task_scenarios(subject: Subject, duration_s: float | None = None,
+                   starts: int | None = None) -> tuple[Scenario, dict[str, Scenario]]:
+    """The unaided rise and every strategy's scenario for one subject and task.
+
+    Every strategy takes the unaided rise's boundary conditions, duration, joint limits,
+    discretisation and seed (as :func:`sitstand.scenarios.predict.unaided_twin` does for
+    the device),
+    so the comparison differs by the strategy alone.
+
+    Raises:
+        InputError from :func:`check_scenario` naming ``--duration`` when a duration does
+        not fit the boundary rates.
+    """
+    base = load_scenario("unaided").with_subject(subject)
+    if duration_s is not None:
+        base = replace(base, duration_s=duration_s)
+        check_scenario(base, "--duration")
+    if starts is not None:
+        base = replace(base, starts=starts)
+    out = {}
+    for name, preset in STRATEGIES.items():
+        sc = load_scenario(preset)
+        sc = replace(sc, subject=subject, boundary=base.boundary, duration_s=base.duration_s,
+                     duration_range_s=None, limits=replace(sc.limits, q_min=base.limits.q_min,
+                                                           q_max=base.limits.q_max),
+                     segments=base.segments, samples=base.samples, seed=base.seed,
+                     starts=base.starts if starts is None else starts)
+        check_scenario(sc, "--duration" if duration_s is not None else name)
+        out[name] = sc
+    return base, out
+
+
+def solve_strategies(
+    subject: Subject,
+    duration_s: float | None = None,
+    starts: int | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[StrategyRun, list[StrategyRun]]:
+    """Solve the unaided rise, then each strategy from its seeded starts and from the
+    unaided motion (one more start: every strategy's problem contains the unaided rise
+    when its help is nil)."""
+    say = progress or (lambda _text: None)
+    base, scenarios = task_scenarios(subject, duration_s, starts)
+    predictor = prepare(base)
+    unaided = StrategyRun("unaided", predictor.predict(), predictor)
+    say(f"unaided: {unaided.prediction.status}")
+    runs = []
+    for name, sc in scenarios.items():
+        pr = prepare(sc)
+        run = StrategyRun(name, pr.predict(start_from=unaided.prediction), pr)
+        say(f"{name}: {run.prediction.status}")
+        runs.append(run)
+    return unaided, runs
+
+
+def body_weight_N(subject: Subject) -> float:
+    body = three_link_body(subject)
+    return (body.mass_kg + body.feet_mass_kg) * GRAVITY
+
+
+def loads(run: StrategyRun) -> dict[str, Any]:
+    """The load a strategy puts elsewhere, on the dense reported grid (201 samples):
+    peak force (N and share of body weight) or exoskeleton torque (N·m), and its design."""
+    p = run.prediction
+    sc = p.scenario
+    weight = body_weight_N(sc.subject)
+    out: dict[str, Any] = {"design": dict(p.summary.get("design", {}))}
+    if sc.device is not None:
+        force = float(np.max(p.trajectory["tip_grf_y_N"]))
+        out.update(kind="device push under the armpits (its ground force, vertical)",
+                   peak_force_N=force, body_weight_share=force / weight,
+                   peak_device_force_N=p.summary["peak_device_force_N"])
+        return out
+    assist = sc.assist
+    if assist is None:
+        out.update(kind="none", body_weight_share=0.0)
+        return out
+    ev = run.predictor.evaluate(p, np.linspace(0.0, 1.0, len(p.trajectory["time_s"])))
+    if assist.kind == "helper":
+        F = ev["signals"]["helper_force"]
+        size = np.hypot(F[:, 0], F[:, 1])
+        out.update(kind="helper's lift at a gait belt", peak_force_N=float(size.max()),
+                   body_weight_share=float(size.max() / weight),
+                   helper_force_N=F.tolist())
+    else:
+        E = ev["signals"]["assist_torque"][:, 0]
+        out.update(kind=f"knee exoskeleton ({assist.kind}) extension torque, both knees",
+                   peak_torque_Nm=float(np.max(np.abs(E))), body_weight_share=0.0,
+                   assist_torque_Nm=E.tolist())
+    return out
+
+
+def strategy_entry(unaided: Prediction, run: StrategyRun) -> dict[str, Any]:
+    """One ``strategies.json`` entry (exactly :data:`TABLE_KEYS`)."""
+    c = comparison(unaided, run.prediction)
+    entry = {
+        "strategy": run.name,
+        "status": run.prediction.status,
+        **{f"{j}_peak_reduction_pct": float(c[f"{j}_peak_reduction_pct"]) for j in
+           ("knee", "hip", "ankle")},
+        "effort_reduction_pct": float(c["effort_reduction_pct"]),
+        "arm_load_body_weight_share": float(loads(run)["body_weight_share"]),
+        "valid": bool(run.prediction.summary["valid"]) and bool(unaided.summary["valid"]),
+    }
+    return {k: entry[k] for k in TABLE_KEYS}
+
+
+def strategy_table(unaided: StrategyRun, runs: list[StrategyRun]) -> list[dict[str, Any]]:
+    return [strategy_entry(unaided.prediction, r) for r in runs]
+
+
+def details(unaided: StrategyRun, runs: list[StrategyRun]) -> dict[str, Any]:
+    """Everything behind the table: each rise's peaks, effort, loads and validity."""
+
+    def one(run: StrategyRun) -> dict[str, Any]:
+        s = run.prediction.summary
+        load = loads(run)
+        load.pop("helper_force_N", None)
+        load.pop("assist_torque_Nm", None)
+        return {
+            "strategy": run.name,
+            "scenario": run.prediction.scenario.name,
+            "status": s["status"],
+            "valid": s["valid"],
+            "first_failed_check": s["first_failed_check"],
+            "peak_abs_torque_Nm": s["peak_abs_torque_Nm"],
+            "dynamic_effort_human_joints": s["dynamic_effort_human_joints"],
+            "capacity_use_pct": s["capacity_use_pct"],
+            "feet_grf_vertical_N": s["feet_grf_vertical_N"],
+            "load_elsewhere": load,
+        }
+
+    sc = unaided.prediction.scenario
+    return {
+        "subject": {"mass_kg": sc.subject.mass_kg, "height_m": sc.subject.height_m,
+                    "sex": sc.subject.sex, "age_years": sc.subject.age_years,
+                    "strength": {j: sc.subject.strength_factor(j) for j in HUMAN_JOINTS}},
+        "duration_s": sc.duration_s,
+        "body_weight_N": body_weight_N(sc.subject),
+        "unaided": one(unaided),
+        "strategies": [one(r) for r in runs],
+    }

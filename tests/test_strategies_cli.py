@@ -1,0 +1,66 @@
+"""``sitstand strategies``: the table's keys, its numbers against each rise's summary, the
+results folder's rules and one-line errors (issue 17)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+KEYS = ["strategy", "status", "knee_peak_reduction_pct", "hip_peak_reduction_pct",
+        "ankle_peak_reduction_pct", "effort_reduction_pct", "arm_load_body_weight_share",
+        "valid"]
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", "from sitstand.cli import main; main()", *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_strategies_writes_the_table(tmp_path: Path) -> None:
+    out = tmp_path / "s"
+    result = run("strategies", "--starts", "1", "--mass", "80", "--out", str(out), "--quiet")
+    assert result.returncode == 0, result.stderr
+    table = json.loads((out / "strategies.json").read_text())
+    info = json.loads((out / "details.json").read_text())
+    assert [e["strategy"] for e in table] == ["knee-assist", "helper", "device"]
+    for entry, detail in zip(table, info["strategies"], strict=True):
+        assert list(entry) == KEYS
+        assert entry["valid"] is True and entry["status"] == "solved"
+        # recomputed from the two rises' own summaries
+        for j in ("knee", "hip", "ankle"):
+            u = info["unaided"]["peak_abs_torque_Nm"][j]
+            a = detail["peak_abs_torque_Nm"][j]
+            assert abs(entry[f"{j}_peak_reduction_pct"] - 100 * (u - a) / u) < 1e-9
+        u, a = (d["dynamic_effort_human_joints"] for d in (info["unaided"], detail))
+        assert abs(entry["effort_reduction_pct"] - 100 * (u - a) / u) < 1e-9
+        assert entry["effort_reduction_pct"] > 0  # every strategy spares effort
+        share = detail["load_elsewhere"]["body_weight_share"]
+        assert entry["arm_load_body_weight_share"] == share
+    weight = info["body_weight_N"]
+    assert abs(weight - 80 * 9.81) < 0.01 * weight  # the --mass option reached every rise
+    helper = info["strategies"][1]["load_elsewhere"]
+    assert 0 < helper["peak_force_N"] <= 200.0 + 1e-3
+    assert table[1]["arm_load_body_weight_share"] == helper["peak_force_N"] / weight
+    assert table[0]["arm_load_body_weight_share"] == 0.0
+    marker = json.loads((out / ".sitstand").read_text())
+    assert marker["command"] == "strategies"
+    assert set(marker["files"]) == {"strategies.json", "details.json", "strategies.png",
+                                    "torques.png", "report.html"}
+    assert "knee-assist" in (out / "report.html").read_text()
+
+
+def test_strategies_refuses_a_foreign_folder_and_bad_input(tmp_path: Path) -> None:
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    result = run("strategies", "--out", str(mine), "--overwrite")
+    assert result.returncode == 2
+    assert (mine / "notes.txt").read_text() == "keep"
+    result = run("strategies", "--duration", "-1", "--out", str(tmp_path / "x"))
+    assert result.returncode == 2
+    assert result.stderr.startswith("error: --duration") and "Traceback" not in result.stderr
+    assert not (tmp_path / "x").exists()
+    result = run("strategies", "--strength", "knee=7", "--out", str(tmp_path / "y"))
+    assert result.returncode == 2 and "--strength" in result.stderr
