@@ -51,6 +51,20 @@ from sitstand.mechanism.chain import Chain, EndFrame, Joint, JointType
 
 ARM_JOINTS = ("shoulder", "elbow")
 
+ARM_STRENGTH_NM = {"shoulder": 68.6, "elbow_per_kg": 0.67, "female_factor": 0.5}
+"""The arms' strength, one arm (documented literature values, docs/strategies.md):
+
+* shoulder: 68.6 N·m, young men's static shoulder flexion torque at 45° flexion (89.9 N·m
+  at 0°; the lower of the two; "Dynamic shoulder flexion strength for use in occupational
+  risk analysis and clinical assessment", KIN-COM, 26 men); extension is stronger (5:4,
+  Ivey et al. 1985, Arch Phys Med Rehabil 66:384), so 68.6 bounds both directions
+  conservatively;
+* elbow: 0.67 N·m per kg of body mass, concentric isokinetic elbow extension of 199
+  young men (Lategan & Krüger 2003, Afr J Phys Health Educ Recreat Dance; flexion 0.78);
+* women: half (the shoulder study: "female subjects produced, on average, half"), used
+  for the elbow too (no female elbow value found).
+The subject's strength factors (ankle, knee, hip) do not scale the arms."""
+
 
 @dataclass(frozen=True)
 class Arms:
@@ -88,6 +102,14 @@ class ArmedBody:
     body: ThreeLinkBody
     arms: Arms
     original_hat: Segment
+
+
+def arm_strength(subject: Subject) -> tuple[float, float]:
+    """Shoulder and elbow strength of both arms together, N·m (:data:`ARM_STRENGTH_NM`)."""
+    factor = 1.0 if subject.sex == "male" else ARM_STRENGTH_NM["female_factor"]
+    shoulder = 2 * ARM_STRENGTH_NM["shoulder"] * factor
+    elbow = 2 * ARM_STRENGTH_NM["elbow_per_kg"] * subject.mass_kg * factor
+    return shoulder, elbow
 
 
 def _radius(options: LumpingOptions, sagittal: float, transverse: float) -> float:

@@ -83,6 +83,13 @@ from sitstand.optimize import (
     torque_limits,
     window,
 )
+from sitstand.scenarios.arm_support import (
+    support_constraints,
+    support_design,
+    support_parameters,
+    support_signals,
+    uses_arms,
+)
 from sitstand.scenarios.assist import (
     assist_constraints,
     assist_design,
@@ -133,10 +140,17 @@ def device_parts(scenario: Scenario) -> DeviceParts:
 def scenario_model(scenario: Scenario) -> ScenarioModel:
     """Build the signals function, parameters and constraints of a scenario."""
     body = three_link_body(scenario.subject)
-    if scenario.model == "human":
+    if uses_arms(scenario.assist):  # hands on armrests or a grab bar (issue 17)
+        assert scenario.assist is not None
+        signals, values = support_signals(scenario)
+        closed = None
+        design: tuple[DesignVariable, ...] = support_design(scenario.assist,
+                                                            scenario.duration_s)
+        closure_fn = None
+    elif scenario.model == "human":
         signals, values = _unaided_signals(scenario, body)
         closed = None
-        design: tuple[DesignVariable, ...] = assist_design(scenario.assist)
+        design = assist_design(scenario.assist)
         closure_fn = None
     else:
         check_reach(scenario, body)
@@ -188,7 +202,10 @@ def parameters_for(scenario: Scenario) -> np.ndarray:
     body = three_link_body(scenario.subject)
     caps = [scenario.limits.torque_max.get(j, 1.0) for j in HUMAN_JOINTS]
     spring: list[float] = []
-    if scenario.model == "human":
+    arm_numbers: list[float] = []
+    if uses_arms(scenario.assist):  # the five-link chain; the support's numbers at the end
+        numbers, arm_numbers = support_parameters(scenario)
+    elif scenario.model == "human":
         numbers = parameter_vector(human_chain(body))
     else:
         numbers = closed_parameter_vector(closed_chain(scenario, body))
@@ -201,7 +218,7 @@ def parameters_for(scenario: Scenario) -> np.ndarray:
     strength = [capacity_coefficients(j, scenario.subject) for j in HUMAN_JOINTS]
     # a helper's lift is timed over the (fixed) duration
     timing = [scenario.duration_s] if scenario.assist and scenario.assist.kind == "helper" else []
-    return np.concatenate([numbers, feet, spring, caps, *strength, timing])
+    return np.concatenate([numbers, feet, spring, caps, *strength, timing, arm_numbers])
 
 
 def _strength_signal(scenario: Scenario, q: Any, qd: Any, tau_human: Any) -> tuple[Any, Any]:
@@ -473,7 +490,7 @@ def _aided_signals(
 
 
 def _constraints(scenario: Scenario, closed: ClosedChain | None) -> list[Any]:
-    out: list[Any] = list(assist_constraints(scenario))
+    out: list[Any] = [*assist_constraints(scenario), *support_constraints(scenario)]
     if scenario.limits.torque_max:
         # |tau / capacity| <= 1 with the capacity an NLP parameter: a weaker or stronger
         # joint re-solves the same build.

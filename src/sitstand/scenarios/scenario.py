@@ -110,7 +110,7 @@ class Device:
     rod_mass_kg: float = 0.4
 
 
-ASSIST_KINDS = ("knee-spring", "knee-powered", "helper")
+ASSIST_KINDS = ("knee-spring", "knee-powered", "helper", "armrests", "grab-bar")
 """Assistance on the 3R human (``[assist] kind``; :mod:`sitstand.scenarios.model`)."""
 
 
@@ -135,7 +135,16 @@ class Assist:
             all design variables.
         stiffness_range_Nm_rad, engagement_range_deg: the spring's design ranges.
         torque_max_Nm: the exoskeleton's largest torque, both knees together, N·m.
-        force_max_N, cone_half_angle_deg, point_from_hip_m, knots: the helper's lift.
+            ``"armrests"`` / ``"grab-bar"`` — the hands on a support at
+            ``support_from_hip_m`` (forward, up) from the hip joint's start position, the
+            arm closing a loop from the shoulder to it until a hand-off time within
+            ``handoff_range_s`` (a design variable); the hands' force through ``knots``
+            knots: on armrests a push of at most ``force_max_N`` (both hands) within the
+            friction cone ``friction_mu``; on a grab bar each component within
+            ±``force_max_N`` (:mod:`sitstand.scenarios.arm_support`).
+        force_max_N, cone_half_angle_deg, point_from_hip_m, knots: the helper's lift
+            (``force_max_N`` and ``knots`` also the hands' on a support).
+        support_from_hip_m, friction_mu, handoff_range_s: the armrest or bar.
     """
 
     kind: Literal["knee-spring", "knee-powered", "helper"]
@@ -146,6 +155,9 @@ class Assist:
     cone_half_angle_deg: float = 30.0
     point_from_hip_m: float = 0.10
     knots: int = 5
+    support_from_hip_m: tuple[float, float] | None = None
+    friction_mu: float = 0.5
+    handoff_range_s: tuple[float, float] = (0.2, 1.7)
 
 
 @dataclass(frozen=True)
@@ -489,10 +501,10 @@ def parse_scenario(
         if model != "human":
             raise InputError(f"{s}: assist: only for model = 'human'")
         assist = _assist(data["assist"], f"{s}: assist")
-        if assist.kind == "helper" and duration_range is not None:
+        if assist.kind in ("helper", "armrests", "grab-bar") and duration_range is not None:
             raise InputError(
-                f"{s}: duration_range_s: the helper's lift is timed over a fixed duration; "
-                "give duration_s only"
+                f"{s}: duration_range_s: the {assist.kind} force is timed over a fixed "
+                "duration; give duration_s only"
             )
 
     scenario = Scenario(
@@ -614,7 +626,7 @@ def _assist(table: Any, where: str) -> Assist:
     for key, (low, high, unit) in ASSIST_BOUNDS.items():
         if key not in table:
             continue
-        if key.endswith("_range_Nm_rad") or key.endswith("_range_deg"):
+        if key.endswith(("_range_Nm_rad", "_range_deg", "_range_s")):
             # [low, high], low = high allowed: a fixed stiffness or engagement
             low_high = inputs.vector(table[key], 2, f"{where}.{key}")
             if low_high[0] > low_high[1]:
@@ -634,6 +646,16 @@ def _assist(table: Any, where: str) -> Assist:
                     f"{where}.{key}: must be within {low:g}-{high:g} {unit}, got {x:g}"
                 )
         values[key] = value
+    if kind in ("armrests", "grab-bar"):
+        if "support_from_hip_m" not in table:
+            raise InputError(f"{where}.support_from_hip_m: missing (the support's [forward, "
+                             "up] from the hip's start position, m)")
+        point = inputs.vector(table["support_from_hip_m"], 2, f"{where}.support_from_hip_m")
+        for x in point:
+            inputs.within(x, -1.0, 1.5, f"{where}.support_from_hip_m", "m")
+        values["support_from_hip_m"] = (float(point[0]), float(point[1]))
+    elif "support_from_hip_m" in table:
+        raise InputError(f"{where}.support_from_hip_m: only for kind armrests or grab-bar")
     return Assist(**values)
 
 
@@ -645,6 +667,8 @@ ASSIST_BOUNDS = {
     "cone_half_angle_deg": (0.0, 89.0, "deg"),
     "point_from_hip_m": (0.0, 1.0, "m"),
     "knots": (2, 20, ""),
+    "friction_mu": (0.0, 2.0, ""),
+    "handoff_range_s": (0.0, MAX_DURATION_S, "s"),
 }
 """Plausible assistance: springs of at most 2000 N·m/rad engaging within the knee's range,
 at most 500 N·m at the knees (exoskeletons reach 20-140), a lift of at most 2 kN within

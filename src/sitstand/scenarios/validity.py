@@ -296,11 +296,13 @@ def _assist_checks(scenario: Scenario, t: np.ndarray,
     assist = scenario.assist
     if assist is None:
         return []
+    if assist.kind in ("armrests", "grab-bar"):
+        return _support_checks(scenario, t, signals)
     if assist.kind == "helper":
         force = signals["helper_force"]
         size = np.hypot(force[:, 0], force[:, 1])
         return [
-            _within("helper force (at most force_max_N)", t, size, 0.0, assist.force_max_N,
+            _within("helper force (at most force_max_N)", t, size, -np.inf, assist.force_max_N,
                     "N", FORCE_TOL_N),
             _friction("helper force within its cone", t, force[:, 0], force[:, 1],
                       float(np.tan(np.radians(assist.cone_half_angle_deg))), True),
@@ -309,3 +311,40 @@ def _assist_checks(scenario: Scenario, t: np.ndarray,
     return [_within("knee exoskeleton torque (within torque_max_Nm)", t,
                     signals["assist_torque"][:, 0], low, assist.torque_max_Nm, "N·m",
                     MOMENT_TOL_NM)]
+
+
+def _support_checks(scenario: Scenario, t: np.ndarray,
+                    signals: dict[str, np.ndarray]) -> list[Check]:
+    """Hands on armrests or a grab bar: the loop closes while the hand is on the support
+    (forward kinematics of the hand against the support's point), the hand's force is
+    zero off it, pushes (armrests) within the friction cone or stays within its bound
+    (grab bar), and shoulder and elbow stay within the arms' strength."""
+    assist = scenario.assist
+    assert assist is not None
+    on = signals["contact"][:, 0] >= 1.0 - 1e-12
+    gap = np.hypot(signals["hand_gap"][:, 0], signals["hand_gap"][:, 1])
+    gap_on = np.where(on, gap, 0.0)
+    i = int(np.argmax(gap_on))
+    checks = [Check("hand on the support: loop closure", bool(gap_on[i] <= LENGTH_TOL_M),
+                    float(gap_on[i]), LENGTH_TOL_M, _at(t, i), "m", True,
+                    "the hand's contact point off the support")]
+    force = signals["hand_force"]
+    off = np.where(on, 0.0, np.hypot(force[:, 0], force[:, 1]))
+    k = int(np.argmax(off))
+    checks.append(Check("no hand force off the support", bool(off[k] <= FORCE_TOL_N),
+                        float(off[k]), 0.0, _at(t, k), "N", True, ""))
+    if assist.kind == "armrests":
+        checks.append(_lower("armrest normal force (push only)", t, force[:, 1], 0.0, "N",
+                             FORCE_TOL_N))
+        checks.append(_within("armrest normal force (at most force_max_N)", t, force[:, 1],
+                              -np.inf, assist.force_max_N, "N", FORCE_TOL_N))
+        checks.append(_friction("armrest friction", t, force[:, 0], force[:, 1],
+                                assist.friction_mu, True))
+    else:
+        worst = np.max(np.abs(force), axis=1)
+        checks.append(_within("grab-bar force (within force_max_N)", t, worst, -np.inf,
+                              assist.force_max_N, "N", FORCE_TOL_N))
+    use = np.max(np.abs(signals["arm_use"]), axis=1)
+    checks.append(_within("shoulder and elbow within the arms' strength", t, use, -np.inf, 1.0,
+                          "(|tau|/strength)", RATIO_TOL))
+    return checks
