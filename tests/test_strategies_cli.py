@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 KEYS = ["strategy", "status", "knee_peak_reduction_pct", "hip_peak_reduction_pct",
         "ankle_peak_reduction_pct", "effort_reduction_pct", "arm_load_body_weight_share",
         "valid"]
@@ -24,7 +26,8 @@ def test_strategies_writes_the_table(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     table = json.loads((out / "strategies.json").read_text())
     info = json.loads((out / "details.json").read_text())
-    assert [e["strategy"] for e in table] == ["knee-assist", "helper", "device"]
+    assert [e["strategy"] for e in table] == ["armrests", "grab-bar", "knee-assist", "helper",
+                                              "device"]
     for entry, detail in zip(table, info["strategies"], strict=True):
         assert list(entry) == KEYS
         assert entry["valid"] is True and entry["status"] == "solved"
@@ -33,17 +36,27 @@ def test_strategies_writes_the_table(tmp_path: Path) -> None:
             u = info["unaided"]["peak_abs_torque_Nm"][j]
             a = detail["peak_abs_torque_Nm"][j]
             assert abs(entry[f"{j}_peak_reduction_pct"] - 100 * (u - a) / u) < 1e-9
-        u, a = (d["dynamic_effort_human_joints"] for d in (info["unaided"], detail))
+        u = info["unaided"]["dynamic_effort_human_joints"]
+        a = detail["dynamic_effort_human_joints"] + detail["dynamic_effort_arms"]
+        assert (detail["dynamic_effort_arms"] > 0) == (entry["strategy"] in ("armrests",
+                                                                            "grab-bar"))
         assert abs(entry["effort_reduction_pct"] - 100 * (u - a) / u) < 1e-9
         assert entry["effort_reduction_pct"] > 0  # every strategy spares effort
         share = detail["load_elsewhere"]["body_weight_share"]
         assert entry["arm_load_body_weight_share"] == share
     weight = info["body_weight_N"]
     assert abs(weight - 80 * 9.81) < 0.01 * weight  # the --mass option reached every rise
-    helper = info["strategies"][1]["load_elsewhere"]
+    by_name = {e["strategy"]: (e, d["load_elsewhere"]) for e, d in
+               zip(table, info["strategies"], strict=True)}
+    entry, helper = by_name["helper"]
     assert 0 < helper["peak_force_N"] <= 200.0 + 1e-3
-    assert table[1]["arm_load_body_weight_share"] == helper["peak_force_N"] / weight
-    assert table[0]["arm_load_body_weight_share"] == 0.0
+    assert entry["arm_load_body_weight_share"] == helper["peak_force_N"] / weight
+    assert by_name["knee-assist"][0]["arm_load_body_weight_share"] == 0.0
+    entry, hands = by_name["armrests"]
+    assert 0 < hands["peak_force_N"] <= 400.0 * np.hypot(1.0, 0.5) + 1e-3  # normal, friction
+    assert 0 < hands["shoulder_strength_use_pct"] <= 100.0 + 1e-4
+    # the armrests lower the knee's and the hip's peaks (the literature's direction)
+    assert entry["knee_peak_reduction_pct"] > 20 and entry["hip_peak_reduction_pct"] > 20
     marker = json.loads((out / ".sitstand").read_text())
     assert marker["command"] == "strategies"
     assert set(marker["files"]) == {"strategies.json", "details.json", "strategies.png",

@@ -8,6 +8,8 @@ strategy and compares it with the unaided rise:
 ==============  =========================================  ==================================
 strategy        preset                                     load it puts elsewhere
 ==============  =========================================  ==================================
+``armrests``    ``armrests``: hands push on the armrests    hand force; shoulder, elbow torque
+``grab-bar``    ``grab-bar``: hands on a bar in front       hand force; shoulder, elbow torque
 ``knee-assist`` ``knee-assist``: knee exoskeleton spring   the exoskeleton's knee torque
 ``helper``      ``helper``: a lift at a gait belt           the helper's force
 ``device``      ``aided-spring``: the study's device        the push under the armpits
@@ -17,8 +19,14 @@ Each entry of :func:`strategy_table` has exactly the issue's keys; reductions ar
 cent of the unaided rise (positive: the strategy lowers it), as
 :func:`sitstand.scenarios.predict.comparison` computes them. ``arm_load_body_weight_share``
 is the largest force the strategy puts on the upper body from outside, over body weight:
-the device's ground force (it pushes under the armpits), the helper's lift; 0 for the
-knee exoskeleton (its load is a knee torque, reported in the details).
+the hands' force on armrests or bar, the device's ground force (it pushes under the
+armpits), the helper's lift; 0 for the knee exoskeleton (its load is a knee torque,
+reported in the details).
+
+``effort_reduction_pct`` counts the arms' work: the effort is the integral of the squared
+torques of ankle, knee and hip plus, with hands on a support, the shoulder's and elbow's
+(as charged in the criterion, :mod:`sitstand.scenarios.arm_support`), against the
+unaided rise's ankle, knee and hip.
 """
 
 from __future__ import annotations
@@ -39,7 +47,8 @@ from sitstand.scenarios.predict import (
 )
 from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, check_scenario, load_scenario
 
-STRATEGIES = {"knee-assist": "knee-assist", "helper": "helper", "device": "aided-spring"}
+STRATEGIES = {"armrests": "armrests", "grab-bar": "grab-bar", "knee-assist": "knee-assist",
+              "helper": "helper", "device": "aided-spring"}
 """Strategy name -> its preset."""
 
 TABLE_KEYS = ("strategy", "status", "knee_peak_reduction_pct", "hip_peak_reduction_pct",
@@ -141,6 +150,19 @@ def loads(run: StrategyRun) -> dict[str, Any]:
         out.update(kind="none", body_weight_share=0.0)
         return out
     ev = run.predictor.evaluate(p, np.linspace(0.0, 1.0, len(p.trajectory["time_s"])))
+    if assist.kind in ("armrests", "grab-bar"):
+        F = ev["signals"]["hand_force"]
+        size = np.hypot(F[:, 0], F[:, 1])
+        arm = ev["signals"]["arm_torque"]
+        use = ev["signals"]["arm_use"]
+        out.update(kind=f"both hands on the {'armrests' if assist.kind == 'armrests' else 'bar'}",
+                   peak_force_N=float(size.max()), body_weight_share=float(size.max() / weight),
+                   peak_shoulder_torque_Nm=float(np.max(np.abs(arm[:, 0]))),
+                   peak_elbow_torque_Nm=float(np.max(np.abs(arm[:, 1]))),
+                   shoulder_strength_use_pct=float(100 * np.max(np.abs(use[:, 0]))),
+                   elbow_strength_use_pct=float(100 * np.max(np.abs(use[:, 1]))),
+                   handoff_s=float(p.best.design["handoff_s"]))
+        return out
     if assist.kind == "helper":
         F = ev["signals"]["helper_force"]
         size = np.hypot(F[:, 0], F[:, 1])
@@ -155,9 +177,24 @@ def loads(run: StrategyRun) -> dict[str, Any]:
     return out
 
 
+def arm_effort(run: StrategyRun) -> float:
+    """The shoulder's and elbow's share of the effort as charged (N²·m²·s; 0 without
+    hands on a support), on the reported grid."""
+    p = run.prediction
+    assist = p.scenario.assist
+    if assist is None or assist.kind not in ("armrests", "grab-bar"):
+        return 0.0
+    t = p.trajectory["time_s"]
+    charged = run.predictor.evaluate(p, np.linspace(0.0, 1.0, len(t)))["signals"]["tau"][:, -2:]
+    return float(np.trapezoid(np.sum(charged**2, axis=1), t))
+
+
 def strategy_entry(unaided: Prediction, run: StrategyRun) -> dict[str, Any]:
     """One ``strategies.json`` entry (exactly :data:`TABLE_KEYS`)."""
     c = comparison(unaided, run.prediction)
+    before = unaided.summary["dynamic_effort_human_joints"]
+    after = run.prediction.summary["dynamic_effort_human_joints"] + arm_effort(run)
+    c["effort_reduction_pct"] = 100.0 * (before - after) / before if before else 0.0
     entry = {
         "strategy": run.name,
         "status": run.prediction.status,
@@ -190,6 +227,7 @@ def details(unaided: StrategyRun, runs: list[StrategyRun]) -> dict[str, Any]:
             "first_failed_check": s["first_failed_check"],
             "peak_abs_torque_Nm": s["peak_abs_torque_Nm"],
             "dynamic_effort_human_joints": s["dynamic_effort_human_joints"],
+            "dynamic_effort_arms": arm_effort(run),
             "capacity_use_pct": s["capacity_use_pct"],
             "feet_grf_vertical_N": s["feet_grf_vertical_N"],
             "load_elsewhere": load,
