@@ -7,7 +7,7 @@ replaces only a folder sitstand wrote; see :mod:`sitstand.io.results_folder`):
   :data:`sitstand.scenarios.strategies.TABLE_KEYS`;
 * ``details.json``: each rise's peaks, effort, capacity use, the load elsewhere and the
   strategy's design;
-* ``strategies.png`` (peak and effort reductions side by side), ``torques.png`` (the
+* ``strategies.png`` (peak torques of every rise, effort reductions), ``torques.png`` (the
   person's knee, hip and ankle torques over the rise, every strategy);
 * ``report.html``: the table and the figures.
 
@@ -108,19 +108,28 @@ def _figures(folder: Path, unaided: StrategyRun, runs: list[StrategyRun],
     import matplotlib.pyplot as plt
     import numpy as np
 
-    names = [e["strategy"] for e in table]
-    keys = [*(f"{j}_peak_reduction_pct" for j in JOINTS), "effort_reduction_pct"]
-    labels = ["knee peak", "hip peak", "ankle peak", "effort"]
-    fig, ax = plt.subplots(figsize=(7.5, 4.0))
+    # Peaks in N·m (a percentage of the unaided ankle's small peak would dwarf the rest),
+    # the effort as a change.
+    rises = [unaided, *runs]
+    names = [r.name for r in rises]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.0),
+                                      gridspec_kw={"width_ratios": [2, 1]})
     x = np.arange(len(names))
-    width = 0.8 / len(keys)
-    for k, (key, label) in enumerate(zip(keys, labels, strict=True)):
-        ax.bar(x + (k - 1.5) * width, [e[key] for e in table], width, label=label)
-    ax.axhline(0.0, color="black", linewidth=0.8)
-    ax.set_xticks(x, names)
-    ax.set_ylabel("reduction against the unaided rise, %")
-    ax.set_title("What each strategy spares the person (positive = less)")
-    ax.legend(fontsize=8)
+    width = 0.8 / len(JOINTS)
+    for k, joint in enumerate(JOINTS):
+        peaks = [r.prediction.summary["peak_abs_torque_Nm"][joint] for r in rises]
+        left.bar(x + (k - 1) * width, peaks, width, label=joint)
+    left.set_xticks(x, names, fontsize=8)
+    left.set_ylabel("peak |torque| of the person, N·m (both legs)")
+    left.set_title("Peak joint torques")
+    left.legend(fontsize=8)
+    right.bar(np.arange(len(table)), [e["effort_reduction_pct"] for e in table],
+              color="tab:red")
+    right.axhline(0.0, color="black", linewidth=0.8)
+    right.set_xticks(np.arange(len(table)), [e["strategy"] for e in table], fontsize=8,
+                     rotation=30)
+    right.set_ylabel("effort reduction against unaided, %")
+    right.set_title("Effort spared (arms' work counted)")
     fig.tight_layout()
     fig.savefig(folder / "strategies.png", dpi=110)
     plt.close(fig)

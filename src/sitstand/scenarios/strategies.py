@@ -110,9 +110,9 @@ def solve_strategies(
     starts: int | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[StrategyRun, list[StrategyRun]]:
-    """Solve the unaided rise, then each strategy from its seeded starts and from the
-    unaided motion (one more start: every strategy's problem contains the unaided rise
-    when its help is nil)."""
+    """Solve the unaided rise, then each strategy from its seeded starts and (but for the
+    hands on a support, see below) from the unaided motion, one more start: those
+    strategies' problems contain the unaided rise when their help is nil."""
     say = progress or (lambda _text: None)
     base, scenarios = task_scenarios(subject, duration_s, starts)
     predictor = prepare(base)
@@ -121,7 +121,12 @@ def solve_strategies(
     runs = []
     for name, sc in scenarios.items():
         pr = prepare(sc)
-        run = StrategyRun(name, pr.predict(start_from=unaided.prediction), pr)
+        # Not for hands on a support: from the unaided motion (arms idle, the hand-off
+        # early) the armrests' solve took 44 iterations, 4.2 s, to a worse optimum (effort
+        # 8117 against 7059 from the default start; 16 iterations, 1.4 s), measured on the
+        # default subject.
+        start_from = None if name in ("armrests", "grab-bar") else unaided.prediction
+        run = StrategyRun(name, pr.predict(start_from=start_from), pr)
         say(f"{name}: {run.prediction.status}")
         runs.append(run)
     return unaided, runs
