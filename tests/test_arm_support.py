@@ -44,7 +44,9 @@ def test_armrests_off_is_the_unaided_rise() -> None:
 
 
 def test_armrests_contact_forces_and_loop() -> None:
-    sc = _cheap("armrests")
+    # the preset's 16 segments on 200 samples: 16 iterations from the default start, where
+    # 8 on 60 needed the contact rows and four starts (three times as long)
+    sc = replace(load_scenario("armrests"), starts=1)
     pr = prepare(sc)
     p = pr.predict(starts=1)
     assert p.success, p.summary["first_failed_check"]
@@ -82,9 +84,13 @@ def test_armrests_contact_forces_and_loop() -> None:
     np.testing.assert_allclose(q5[late, 3:], np.tile(armed.arms.held, (late.sum(), 1)),
                                atol=1e-12)
     # the rates are the closed form's total derivatives: compare with finite differences
-    dt = t[1] - t[0]
-    fd = np.gradient(q5[:, 3:], dt, axis=0)
-    np.testing.assert_allclose(sig["qd_arms"][2:-2, 3:], fd[2:-2], atol=0.05 * np.abs(fd).max())
+    fine = pr.evaluate(p, np.linspace(0.0, 1.0, 4001))
+    arms, rates = fine["signals"]["q_arms"][:, 3:], fine["signals"]["qd_arms"][:, 3:]
+    accels = fine["signals"]["qdd_arms"][:, 3:]
+    dt = fine["t"][1] - fine["t"][0]
+    for value, rate in ((arms, rates), (rates, accels)):
+        fd = np.gradient(value, dt, axis=0)
+        np.testing.assert_allclose(rate[1:-1], fd[1:-1], atol=0.01 * np.abs(rate).max())
 
 
 def test_support_input_errors() -> None:

@@ -22,12 +22,14 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
 
 def test_strategies_writes_the_table(tmp_path: Path) -> None:
     out = tmp_path / "s"
-    result = run("strategies", "--starts", "1", "--mass", "80", "--out", str(out), "--quiet")
+    # three of the five (the grab bar and the device cost as much again; every strategy
+    # runs in benchmarks/bench_strategies.py and its library is tested on its own)
+    result = run("strategies", "--starts", "1", "--mass", "80", "--out", str(out), "--quiet",
+                 "--strategy", "helper", "--strategy", "armrests", "--strategy", "knee-assist")
     assert result.returncode == 0, result.stderr
     table = json.loads((out / "strategies.json").read_text())
     info = json.loads((out / "details.json").read_text())
-    assert [e["strategy"] for e in table] == ["armrests", "grab-bar", "knee-assist", "helper",
-                                              "device"]
+    assert [e["strategy"] for e in table] == ["armrests", "knee-assist", "helper"]
     for entry, detail in zip(table, info["strategies"], strict=True):
         assert list(entry) == KEYS
         assert entry["valid"] is True and entry["status"] == "solved"
@@ -64,6 +66,13 @@ def test_strategies_writes_the_table(tmp_path: Path) -> None:
     assert "knee-assist" in (out / "report.html").read_text()
 
 
+def test_the_command_knows_every_strategy() -> None:
+    from sitstand.cli.strategies import STRATEGY_NAMES
+    from sitstand.scenarios.strategies import STRATEGIES
+
+    assert STRATEGY_NAMES == tuple(STRATEGIES)
+
+
 def test_strategies_refuses_a_foreign_folder_and_bad_input(tmp_path: Path) -> None:
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -77,3 +86,6 @@ def test_strategies_refuses_a_foreign_folder_and_bad_input(tmp_path: Path) -> No
     assert not (tmp_path / "x").exists()
     result = run("strategies", "--strength", "knee=7", "--out", str(tmp_path / "y"))
     assert result.returncode == 2 and "--strength" in result.stderr
+    result = run("strategies", "--strategy", "crane", "--out", str(tmp_path / "z"))
+    assert result.returncode == 2 and "--strategy" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1

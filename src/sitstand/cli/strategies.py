@@ -34,18 +34,24 @@ if TYPE_CHECKING:
     from sitstand.scenarios.strategies import StrategyRun
 
 JOINTS = ("knee", "hip", "ankle")
+STRATEGY_NAMES = ("armrests", "grab-bar", "knee-assist", "helper", "device")
+"""``sitstand.scenarios.strategies.STRATEGIES``' names (kept equal by a test; that module
+imports the solver, which a bad option must not wait for)."""
 
 
 @cli.command()
 @click.option("--duration", type=float, default=None,
               help="Duration of the rise, s (default: the unaided preset's, 2 s).")
+@click.option("--strategy", "chosen", multiple=True, type=click.Choice(STRATEGY_NAMES),
+              help="A strategy to compare (repeatable; default: all five).")
 @subject_options
-def strategies(duration: float | None, **options: Any) -> None:
+def strategies(duration: float | None, chosen: tuple[str, ...], **options: Any) -> None:
     """Predict the same rise with every support strategy and compare them.
 
-    Strategies: knee-assist (a knee exoskeleton spring), helper (a lift at a gait belt)
-    and device (the study's spring device), each for the same person and task as the
-    unaided rise, whose motion is one more start of each.
+    Strategies: armrests (hands push on the armrests), grab-bar (hands on a bar in
+    front), knee-assist (a knee exoskeleton spring), helper (a lift at a gait belt) and
+    device (the study's spring device), each for the same person and task as the unaided
+    rise.
 
     \b
     Example:
@@ -67,10 +73,11 @@ def strategies(duration: float | None, **options: Any) -> None:
     )
 
     # every scenario checked (the duration against each preset) before the folder is claimed
-    task_scenarios(subject, duration, o.starts)
+    names = chosen or None
+    task_scenarios(subject, duration, o.starts, names)
     out = claim_out(o.out_dir, o.overwrite)
     reporter = Reporter(o.quiet or o.as_json)
-    unaided, runs = solve_strategies(subject, duration, o.starts, reporter.step)
+    unaided, runs = solve_strategies(subject, duration, o.starts, reporter.step, names)
     table = strategy_table(unaided, runs)
     info = details(unaided, runs)
     with writing(out, o.overwrite, command="strategies") as folder:

@@ -31,7 +31,7 @@ unaided rise's ankle, knee and hip.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -73,8 +73,10 @@ class StrategyRun:
 
 
 def task_scenarios(subject: Subject, duration_s: float | None = None,
-                   starts: int | None = None) -> tuple[Scenario, dict[str, Scenario]]:
-    """The unaided rise and every strategy's scenario for one subject and task.
+                   starts: int | None = None, names: Sequence[str] | None = None,
+                   ) -> tuple[Scenario, dict[str, Scenario]]:
+    """The unaided rise and each strategy's scenario (``names``, default all, in the order
+    of :data:`STRATEGIES`) for one subject and task.
 
     Every strategy takes the unaided rise's boundary conditions, duration, joint limits,
     discretisation and seed (as :func:`sitstand.scenarios.predict.unaided_twin` does for
@@ -93,6 +95,8 @@ def task_scenarios(subject: Subject, duration_s: float | None = None,
         base = replace(base, starts=starts)
     out = {}
     for name, preset in STRATEGIES.items():
+        if names is not None and name not in names:
+            continue
         sc = load_scenario(preset)
         sc = replace(sc, subject=subject, boundary=base.boundary, duration_s=base.duration_s,
                      duration_range_s=None, limits=replace(sc.limits, q_min=base.limits.q_min,
@@ -109,12 +113,13 @@ def solve_strategies(
     duration_s: float | None = None,
     starts: int | None = None,
     progress: Callable[[str], None] | None = None,
+    names: Sequence[str] | None = None,
 ) -> tuple[StrategyRun, list[StrategyRun]]:
     """Solve the unaided rise, then each strategy from its seeded starts and (but for the
     hands on a support, see below) from the unaided motion, one more start: those
     strategies' problems contain the unaided rise when their help is nil."""
     say = progress or (lambda _text: None)
-    base, scenarios = task_scenarios(subject, duration_s, starts)
+    base, scenarios = task_scenarios(subject, duration_s, starts, names)
     predictor = prepare(base)
     unaided = StrategyRun("unaided", predictor.predict(), predictor)
     say(f"unaided: {unaided.prediction.status}")
