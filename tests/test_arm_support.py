@@ -35,35 +35,41 @@ def test_arm_strength_is_the_documented_value() -> None:
     assert arm_strength(Subject(sex="female"))[0] == pytest.approx(68.6)
 
 
-def test_armrests_off_is_the_unaided_rise() -> None:
+@pytest.mark.parametrize("name", ["armrests", "grab-bar"])
+def test_support_off_is_the_unaided_rise(name: str) -> None:
     """No force: the five-link chain with the arms held, no arm torque charged."""
     unaided = prepare(_cheap("unaided")).predict(starts=1)
-    off = prepare(_cheap("armrests", force_max_N=0.0)).predict(starts=1)
+    off = prepare(_cheap(name, force_max_N=0.0)).predict(starts=1)
     assert off.success
     assert off.best.objective == pytest.approx(unaided.best.objective, rel=1e-6)
 
 
-def test_armrests_contact_forces_and_loop() -> None:
+@pytest.mark.parametrize("name", ["armrests", "grab-bar"])
+def test_support_contact_forces_and_loop(name: str) -> None:
     # the preset's 16 segments on 200 samples: 16 iterations from the default start, where
     # 8 on 60 needed the contact rows and four starts (three times as long)
-    sc = replace(load_scenario("armrests"), starts=1)
+    sc = replace(load_scenario(name), starts=1)
     pr = prepare(sc)
     p = pr.predict(starts=1)
     assert p.success, p.summary["first_failed_check"]
     names = {c.name for c in p.checks}
-    assert {"hand on the support: loop closure", "armrest friction",
-            "armrest normal force (push only)", "no hand force off the support",
-            "shoulder and elbow within the arms' strength"} <= names
+    own = ({"armrest friction", "armrest normal force (push only)"} if name == "armrests"
+           else {"grab-bar force (within force_max_N)"})
+    assert {"hand on the support: loop closure", "no hand force off the support",
+            "shoulder and elbow within the arms' strength", *own} <= names
     t_off = p.best.design["handoff_s"]
     assert 0.2 <= t_off <= 1.7
     s = np.linspace(0.0, 1.0, 81)
     ev = pr.evaluate(p, s)
     sig = ev["signals"]
     t, F, q5 = ev["t"], sig["hand_force"], sig["q_arms"]
-    mu = sc.assist.friction_mu
-    assert np.all(F[:, 1] >= -1e-6) and np.all(np.abs(F[:, 0]) <= mu * F[:, 1] + 1e-6)
+    if name == "armrests":
+        mu = sc.assist.friction_mu
+        assert np.all(F[:, 1] >= -1e-6) and np.all(np.abs(F[:, 0]) <= mu * F[:, 1] + 1e-6)
+    else:
+        assert np.all(np.abs(F) <= sc.assist.force_max_N + 1e-3)
     assert np.all(F[t >= t_off] == 0.0)
-    assert F[:, 1].max() > 50.0  # the hands do push
+    assert np.abs(F).max() > 50.0  # the hands do work
     armed = split_arms(sc.subject)
     chain = armed_chain(armed)
     A = support_point(sc)
