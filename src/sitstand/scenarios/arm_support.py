@@ -13,9 +13,13 @@ trajectory's coordinates stay the human's three angles θ; the arm's two angles 
   there;
 * **hand-off** at t_off, a design variable within ``handoff_range_s``: the hand force has
   ramped to zero over the ``FORCE_RAMP_S`` before t_off (the hand leaves when its force
-  reaches zero); the arm then folds back to the held pose of :mod:`sitstand.body.arms`
-  (arms on the chest) over ``FOLD_S``, blended C² (quintic smoothstep) in the HAT's
-  frame. Afterwards the body is exactly the unaided model's (arms held: tested to 1e-9).
+  reaches zero); the hand's target then moves from A to where the held pose of
+  :mod:`sitstand.body.arms` (arms on the chest) puts the hand, which moves with the
+  trunk, over ``FOLD_S`` (C², quintic smoothstep), the same closed form following it
+  (the rows above hold there too), so that it returns the held pose exactly at the end.
+  (Blending the angles instead swung the arm through the out-of-reach saturation, and
+  the accelerations broke the feet's friction.) Afterwards the body is exactly the
+  unaided model's (arms held: tested to 1e-9).
 
 The arm's angles are thus a function of (θ, t, t_off), and their rates and accelerations
 are its exact total derivatives (time enters through the blend).
@@ -196,7 +200,7 @@ def support_signals(scenario: Scenario) -> tuple[ca.Function, np.ndarray]:
     cos_e = _soft_cos(cos_raw)
     elbow = ca.acos(cos_e)
     sin_e = ca.sqrt(1 - cos_e**2)
-    # The direction to the support relative to the held upper arm's (in (-pi, pi]): the
+    # The direction to the hand's target relative to the held upper arm's (in (-pi, pi]): the
     # atan2's cut then lies where the support would be straight up the trunk, far from
     # any armrest or bar, and the blend to the held pose never turns the arm a full turn.
     held_dir = hat_angle + held[0]
