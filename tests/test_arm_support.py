@@ -107,6 +107,10 @@ def test_support_input_errors() -> None:
     with pytest.raises(InputError, match=r"assist.support_from_hip_m: must be within"):
         parse_scenario({**base, "assist": {"kind": "grab-bar",
                                            "support_from_hip_m": [0.5, 9.0]}}, "x.toml")
+    with pytest.raises(InputError, match=r"x.toml: assist.support_from_hip_m: the hands "
+                       r"cannot hold the armrests from the start pose"):
+        parse_scenario({**base, "assist": {"kind": "armrests",
+                                           "support_from_hip_m": [1.2, 0.0]}}, "x.toml")
     with pytest.raises(InputError, match=r"assist.friction_mu: must be within"):
         parse_scenario({**base, "assist": {"kind": "armrests", "friction_mu": 3.0,
                                            "support_from_hip_m": [0.1, 0.1]}}, "x.toml")

@@ -54,6 +54,7 @@ import numpy as np
 
 from sitstand.body.arms import ArmedBody, arm_strength, armed_chain, split_arms
 from sitstand.dynamics.newton_euler import PointForce, rnea
+from sitstand.errors import InputError
 from sitstand.mechanism.chain import parameter_vector, symbolic_copy
 from sitstand.mechanism.kinematics import centre_of_mass, forward_kinematics, link_point
 from sitstand.optimize import DesignVariable, SignalConstraint, signal_bound
@@ -89,6 +90,33 @@ def support_point(scenario: Scenario, armed: ArmedBody | None = None) -> np.ndar
     q = np.concatenate([scenario.boundary.q_start, armed.arms.held])
     hip = np.array(forward_kinematics(chain, q)[2].p).ravel()[:2]
     return hip + np.asarray(assist.support_from_hip_m, dtype=float)
+
+
+def check_support_reach(scenario: Scenario) -> None:
+    """Refuse, before anything is built, a support the hand cannot hold in the start pose
+    (the elbow's cosine outside ``REACH_COS`` there: out of reach or too close).
+
+    Raises:
+        InputError naming ``assist.support_from_hip_m``.
+    """
+    assist = scenario.assist
+    if not uses_arms(assist) or assist is None or not in_contact(assist):
+        return
+    armed = split_arms(scenario.subject)
+    chain = armed_chain(armed)
+    q = np.concatenate([scenario.boundary.q_start, armed.arms.held])
+    shoulder = np.array(forward_kinematics(chain, q)[3].p).ravel()[:2]
+    d = float(np.hypot(*(support_point(scenario, armed) - shoulder)))
+    l1, l2 = armed.arms.upper_arm.length_m, armed.arms.hand_contact_m
+    cos_e = (d**2 - l1**2 - l2**2) / (2 * l1 * l2)
+    lo, hi = REACH_COS
+    if not lo <= cos_e <= hi:
+        near, far = (np.sqrt(l1**2 + l2**2 + 2 * l1 * l2 * c) for c in (lo, hi))
+        raise InputError(
+            f"assist.support_from_hip_m: the hands cannot hold the {assist.kind} from the "
+            f"start pose (the support is {d:.3f} m from the shoulders; the arms hold "
+            f"{near:.3f}-{far:.3f} m)"
+        )
 
 
 def support_design(assist: Assist, duration_s: float) -> tuple[DesignVariable, ...]:

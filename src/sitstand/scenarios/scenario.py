@@ -565,6 +565,13 @@ def check_scenario(scenario: Scenario, where: str) -> None:
                 message = message[len(prefix) :] if message.startswith(prefix) else message
             message = message.split("; set actuation.redundant")[0]  # not a scenario key
             raise InputError(f"{where}: actuated: {message}") from None
+    if scenario.assist is not None and scenario.assist.kind in ("armrests", "grab-bar"):
+        from sitstand.scenarios.arm_support import check_support_reach
+
+        try:
+            check_support_reach(scenario)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
     from sitstand.trajectory.bspline import BoundaryConditions, hull_advice
 
     b = scenario.boundary
