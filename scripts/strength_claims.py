@@ -7,7 +7,7 @@ Run (single process, 185-203 s here)::
 
 Sections: (1) the capacity use of the unaided preset (capacity reported, not imposed)
 for young, 60- and 70-year-old men and women of the preset's 70 kg and 1.75 m, and of a
-measured rise (OpenCap STS1, if ``../shared/data/opencap-sts/STS1.mot`` is there);
+measured rise (OpenCap STS1, ``examples/data/STS1.mot``);
 (2) the lowest knee strength factor at which the unaided rise is possible within
 strength (``[limits] capacity = true``) for a young man and a 70-year-old woman;
 (3) the study's device with the capacities: the co-designed spring (aided-spring) for
@@ -22,15 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
+from sitstand.api import comparison_scenarios
 from sitstand.body.human import Subject
-from sitstand.cli.predict import comparison_pair
 from sitstand.scenarios.predict import comparison, prepare
 from sitstand.scenarios.scenario import load_scenario
 
 JOINTS = ("ankle", "knee", "hip")
 SATURATED = 0.99  # "at its strength": within 1 % of it on the reported samples
 STARTS = 2  # for every capacity-on solve (an infeasible one costs 3-40 s)
-STS1 = Path(__file__).resolve().parents[2] / "shared" / "data" / "opencap-sts" / "STS1.mot"
+STS1 = Path(__file__).resolve().parents[1] / "examples" / "data" / "STS1.mot"
 # The worst-use direction of each joint, by the sign of its torque (docs/strength.md).
 DIRECTION = {
     "ankle": ("plantarflexion", "dorsiflexion"),
@@ -264,7 +264,7 @@ def section_3() -> None:
     print("| run | status | ankle use % | knee use % | hip use % | ankle / knee / hip peak N·m "
           "| effort | design | CoP x m | against the unaided rise of the same strength |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    u_sc, a_sc = comparison_pair("spring", None)
+    u_sc, a_sc = comparison_scenarios("aided-spring")
     u = prepare(u_sc).predict(processes=1)
     device_row("unaided, capacity off (preset starts)", u)
     a = prepare(a_sc).predict(processes=1, start_from=u)
@@ -285,7 +285,7 @@ def section_3() -> None:
         if ak.best.success:
             weak_a.append(ak)
     print()
-    u, a = comparison_pair("study", None)
+    u, a = comparison_scenarios("aided")
     up = prepare(u).predict(processes=1)
     ap = prepare(a).predict(processes=1, start_from=up)
     print("study's aided model (Table 4.2, T = 5 s, ankle passive; capacity off):")

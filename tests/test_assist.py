@@ -13,7 +13,7 @@ import pytest
 from sitstand.body.human import human_chain, three_link_body
 from sitstand.dynamics.newton_euler import PointForce, rnea
 from sitstand.errors import InputError
-from sitstand.mechanism.kinematics import link_point
+from sitstand.mechanism.kinematics import forward_kinematics
 from sitstand.scenarios.predict import prepare
 from sitstand.scenarios.scenario import load_scenario, parse_scenario
 
@@ -101,7 +101,7 @@ def test_helper_lift_within_its_cone_and_spares_the_legs(unaided) -> None:  # ty
         np.testing.assert_allclose(ev["signals"]["tau_human"][i], needed, atol=1e-7)
         # independently: the helper's generalised force is J^T F at its point
         qs = ca.SX.sym("q", 3)
-        J = ca.Function("J", [qs], [ca.jacobian(link_point(chain, qs, 2, [
+        J = ca.Function("J", [qs], [ca.jacobian(forward_kinematics(chain, qs)[2].point([
             sc.assist.point_from_hip_m, 0, 0])[:2], qs)])(ev["q"][i])
         free = _needed(sc, ev["q"][i], ev["qd"][i], ev["qdd"][i])
         np.testing.assert_allclose(needed, free - np.array(J).T @ F[i], atol=1e-7)

@@ -60,9 +60,9 @@ def strategies(duration: float | None, chosen: tuple[str, ...], **options: Any) 
     o = Common(**options)
     if duration is not None:
         within(duration, 0.1, MAX_DURATION_S, "--duration", "s")
-    from sitstand.scenarios.scenario import load_scenario
+    from sitstand.scenarios.scenario import load_preset
 
-    subject = o.subject_of(load_scenario("unaided")).subject
+    subject = o.subject_of(load_preset("unaided")).subject
     from sitstand.io.results_folder import writing
     from sitstand.report.run import json_ready
     from sitstand.scenarios.strategies import (

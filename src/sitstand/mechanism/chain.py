@@ -94,6 +94,11 @@ class EndFrame:
     theta: Scalar = 0.0
 
 
+GRAVITY = 9.81
+"""Standard gravity, m/s²: the one value of the program (the model files' ``gravity``,
+the chain's default, body weights, the strength model's ``c1·m·g·h``)."""
+
+
 @dataclass(frozen=True)
 class Chain:
     """An open serial chain pinned to the ground at its first joint.
@@ -107,7 +112,7 @@ class Chain:
 
     name: str
     joints: tuple[Joint, ...]
-    gravity: Any = field(default_factory=lambda: np.array([0.0, -9.81, 0.0]))
+    gravity: Any = field(default_factory=lambda: np.array([0.0, -GRAVITY, 0.0]))
     end: EndFrame | None = None
 
     @property
@@ -219,10 +224,9 @@ def validate(chain: Chain, source: str = "chain") -> None:
     """Check a numeric chain for physical sense.
 
     Raises:
-        sitstand.errors.InputError naming the joint and field: a negative mass, an
-        inertia that is not symmetric positive semi-definite (zero is allowed, for
-        massless links), non-finite numbers,
-        duplicate joint names.
+        sitstand.errors.InputError: naming the joint and field: a negative mass, an
+            inertia that is not symmetric positive semi-definite (zero is allowed, for
+            massless links), non-finite numbers, duplicate joint names.
     """
     from sitstand.errors import InputError
 

@@ -11,7 +11,7 @@ The contract with the prediction (the lead's ``predict``/``compare``/``design``)
   device also ``device_length_m``, ``device_force_N``, ``tip_grf_x_N``, ``tip_grf_y_N``,
   ``lambda_x_N``, ``lambda_y_N``, ``singularity_measure``, ``required_friction``.
   Any further key is kept and written to ``trajectory.csv``.
-* ``summary``: JSON-able dict (the keys of issue 5, point 5).
+* ``summary``: JSON-able dict (the keys of summary.json; docs/report.md).
 * ``geometry``: ``shank_m``, ``thigh_m``, ``hat_m`` (required), ``head_m`` (default
   0.25), ``device_ground_x_m`` (or None), ``seat_height_m`` (None: the hip's height at
   the first sample), ``foot_heel_m``, ``foot_toe_m`` (defaults 0.05 and 0.20, m behind
@@ -74,6 +74,9 @@ class RunResult:
             feet's reaction; None: massless feet with the ankle on the floor.
         joint_limits: ``(q_min, q_max)``, each shape (3,), rad: the human joints'
             ranges in ``model.osim``; None: ±2π.
+        knot_times_s: the interior knots of the joint angles' splines, s (the report
+            marks them on the torque plots: the torques have kinks there); empty if
+            unknown.
     """
 
     name: str
@@ -85,6 +88,7 @@ class RunResult:
     scenario_text: str = ""
     feet: Feet | None = None
     joint_limits: tuple[Any, Any] | None = None
+    knot_times_s: tuple[float, ...] = ()
 
 
 def q_key(joint: str) -> str:
@@ -129,6 +133,23 @@ def geometry_value(run: RunResult, key: str) -> Any:
     """A geometry entry, with the documented default when it is absent."""
     value = run.geometry.get(key)
     return GEOMETRY_DEFAULTS.get(key) if value is None else value
+
+
+def body_mass_kg(run: RunResult) -> float | None:
+    """The subject's body mass from the summary (``subject.mass_kg``), kg, or None."""
+    subject = run.summary.get("subject")
+    mass = subject.get("mass_kg") if isinstance(subject, Mapping) else None
+    if not isinstance(mass, int | float) or isinstance(mass, bool):
+        return None
+    return float(mass) if math.isfinite(mass) and mass > 0 else None
+
+
+def body_weight_N(run: RunResult) -> float | None:
+    """Body mass times the chain's gravity, N, or None without a body mass."""
+    mass = body_mass_kg(run)
+    if mass is None:
+        return None
+    return mass * float(np.linalg.norm(np.asarray(run.chain.gravity, dtype=float)))
 
 
 def validate_run(run: RunResult) -> None:
@@ -257,6 +278,8 @@ __all__ = [
     "HUMAN_JOINTS",
     "JOINTS",
     "RunResult",
+    "body_mass_kg",
+    "body_weight_N",
     "effort_key",
     "geometry_value",
     "has_device",

@@ -56,7 +56,7 @@ from sitstand.body.arms import ArmedBody, arm_strength, armed_chain, split_arms
 from sitstand.dynamics.newton_euler import PointForce, rnea
 from sitstand.errors import InputError
 from sitstand.mechanism.chain import parameter_vector, symbolic_copy
-from sitstand.mechanism.kinematics import centre_of_mass, forward_kinematics, link_point
+from sitstand.mechanism.kinematics import centre_of_mass, forward_kinematics
 from sitstand.optimize import DesignVariable, SignalConstraint, signal_bound
 from sitstand.scenarios.scenario import Assist, Scenario
 
@@ -263,7 +263,7 @@ def support_signals(scenario: Scenario) -> tuple[ca.Function, np.ndarray]:
     charged = (1 - fold) * arm_tau  # the arms' work on the support (module docstring)
     caps = ca.SX.sym("torque_capacity", 3)
     use, p_strength = _strength_signal(scenario, th, thd, tau_human)
-    gap = link_point(chain_sym, q, 4, ca.vertcat(contact_m, 0, 0))[:2] - A
+    gap = forward_kinematics(chain_sym, q)[4].point(ca.vertcat(contact_m, 0, 0))[:2] - A
     com = centre_of_mass(chain_sym, q)[:2]  # the whole body, arms included
     outputs = [ca.vertcat(tau[effort], charged), tau_human, tau_human / caps, grf, moment,
                margin, com, arm_tau, arm_tau / strength, force, 1 - fold, gap,

@@ -45,7 +45,7 @@ from sitstand.scenarios.predict import (
     comparison,
     prepare,
 )
-from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, check_scenario, load_scenario
+from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, check_scenario, load_preset
 
 STRATEGIES = {"armrests": "armrests", "grab-bar": "grab-bar", "knee-assist": "knee-assist",
               "helper": "helper", "device": "aided-spring"}
@@ -87,7 +87,7 @@ def task_scenarios(subject: Subject, duration_s: float | None = None,
         InputError from :func:`check_scenario` naming ``--duration`` when a duration does
         not fit the boundary rates.
     """
-    base = load_scenario("unaided").with_subject(subject)
+    base = load_preset("unaided").with_subject(subject)
     if duration_s is not None:
         base = replace(base, duration_s=duration_s)
         check_scenario(base, "--duration")
@@ -97,7 +97,7 @@ def task_scenarios(subject: Subject, duration_s: float | None = None,
     for name, preset in STRATEGIES.items():
         if names is not None and name not in names:
             continue
-        sc = load_scenario(preset)
+        sc = load_preset(preset)
         sc = replace(sc, subject=subject, boundary=base.boundary, duration_s=base.duration_s,
                      duration_range_s=None, limits=replace(sc.limits, q_min=base.limits.q_min,
                                                            q_max=base.limits.q_max),
