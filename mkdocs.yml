@@ -27,6 +27,7 @@ nav:
       - Speed: speed.md
       - Reading the report: report.md
       - OpenSim round trip: opensim.md
+      - Support strategies: strategies.md
   - API reference:
       - Overview: api/index.md
       - sitstand (the Python API): api/sitstand.md

@@ -156,7 +156,7 @@ def held_pose(upper: Segment, forearm: Segment, below_shoulder_m: float) -> tupl
     ``b = m2 c2 / m``; the law of cosines gives the elbow, the flexed (forward) branch.
 
     Raises:
-        InputError if no pose reaches that point (segment overrides far from de Leva's).
+        InputError: no pose reaches that point (segment overrides far from de Leva's).
     """
     m1, m2 = upper.mass_kg, forearm.mass_kg
     m = m1 + m2
@@ -198,7 +198,7 @@ def split_arms(subject: Subject, options: LumpingOptions | None = None) -> Armed
     (HAT frame, planar), so the HAT + arms held are exactly the original HAT.
 
     Raises:
-        InputError if the reduced HAT would have no mass or a negative inertia.
+        InputError: the reduced HAT would have no mass or a negative inertia.
     """
     opt = options or LumpingOptions()
     body = three_link_body(subject, opt)

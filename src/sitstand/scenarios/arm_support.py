@@ -97,7 +97,7 @@ def check_support_reach(scenario: Scenario) -> None:
     (the elbow's cosine outside ``REACH_COS`` there: out of reach or too close).
 
     Raises:
-        InputError naming ``assist.support_from_hip_m``.
+        InputError: naming ``assist.support_from_hip_m``.
     """
     assist = scenario.assist
     if not uses_arms(assist) or assist is None or not in_contact(assist):

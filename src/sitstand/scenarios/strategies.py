@@ -84,8 +84,8 @@ def task_scenarios(subject: Subject, duration_s: float | None = None,
     so the comparison differs by the strategy alone.
 
     Raises:
-        InputError from :func:`check_scenario` naming ``--duration`` when a duration does
-        not fit the boundary rates.
+        InputError: from :func:`check_scenario`, naming ``--duration`` when a duration
+            does not fit the boundary rates.
     """
     base = load_preset("unaided").with_subject(subject)
     if duration_s is not None:
