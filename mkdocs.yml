@@ -28,6 +28,7 @@ nav:
       - Reading the report: report.md
       - OpenSim round trip: opensim.md
       - The live designer: designer.md
+      - Support strategies: strategies.md
   - API reference:
       - Overview: api/index.md
       - sitstand (the Python API): api/sitstand.md

@@ -54,7 +54,11 @@ def test_import_is_fast_and_loads_no_solver() -> None:
         ss.no_such_name  # noqa: B018
 
 
-@pytest.mark.parametrize("preset", preset_names())
+# The hands-on-a-support presets (issue 17) cost 10-45 s each here (for 75 kg their feet's
+# contact rows bind and each iteration of the five-link model is dear); test_arm_support
+# and test_strategies_cli run them.
+@pytest.mark.parametrize(
+    "preset", [p for p in preset_names() if p not in ("armrests", "grab-bar")])
 def test_python_and_the_command_line_give_the_same_summary(preset: str, tmp_path: Path) -> None:
     """Bit for bit, apart from the timings: summary.json and trajectory.csv of
     ``sitstand predict`` against ``ss.predict`` (an aided preset's twin start included)."""
@@ -75,7 +79,8 @@ def test_python_and_the_command_line_give_the_same_summary(preset: str, tmp_path
     # one line per start of the reported problem (with the feet's rows imposed: the
     # default start, the relaxed problem's optima, the unaided motion)
     assert on_disk["solver"]["starts"] == log.count("  start ") >= 1
-    if preset != "unaided":  # the policy itself: the unaided twin's motion is a start
+    if ss.load_scenario(preset).device is not None:  # the policy itself: the unaided
+        # twin's motion is a start of an aided preset
         assert "start default: solved" in log and "start the unaided motion: solved" in log
         assert any(r.extra.get("start") == "the unaided motion"
                    for r in python.prediction.results)
