@@ -44,3 +44,56 @@ def test_tip_friction_and_weight_share() -> None:
     assert not check.holds
     assert check.peak_body_weight_share == pytest.approx(300 / 700)
     assert check_tip(np.column_stack([fx, fy]), 700.0, friction_mu=0.5).holds
+
+
+def test_a_fixed_free_length_is_a_parameter_that_equals_pinning_its_range() -> None:
+    """``device.free_length_m`` fixes L0 as an NLP parameter (one build for every L0),
+    and gives the optimum of the co-design with the range pinned at that L0."""
+    from dataclasses import replace
+
+    from sitstand.scenarios.model import structure_key
+    from sitstand.scenarios.predict import _motion, _numbers, prepare
+    from sitstand.scenarios.scenario import load_scenario
+
+    base = load_scenario("aided-spring")
+    base = replace(base, starts=1, device=replace(base.device, stiffness_N_m=800.0,
+                                                  ground_x_range_m=None))
+    free = prepare(base).compiled.solve(**_numbers(base))  # L0 co-designed, k fixed
+    assert free.success
+    L0 = free.design["free_length_m"]
+    pinned = replace(base, device=replace(base.device, free_length_range_m=(L0, L0)))
+    fixed = replace(base, device=replace(base.device, free_length_m=L0))
+    other = replace(base, device=replace(base.device, free_length_m=L0 + 0.01))
+    assert structure_key(fixed) == structure_key(other) != structure_key(pinned)
+    a = prepare(pinned).compiled.solve(initial=free, **_numbers(pinned))
+    predictor = prepare(fixed)
+    b = predictor.compiled.solve(initial=_motion(free), **_numbers(fixed))
+    assert a.success and b.success
+    assert a.design["free_length_m"] == pytest.approx(L0, abs=1e-9)
+    assert "free_length_m" not in b.design  # a parameter, not a design variable
+    assert b.objective == pytest.approx(a.objective, rel=1e-8)
+    c = predictor.compiled.solve(initial=b, **_numbers(other))  # the same build, another L0
+    assert c.success and abs(c.objective - b.objective) > 1e-4 * b.objective
+
+
+def test_a_fixed_free_length_is_checked_like_any_device_value() -> None:
+    import tomllib
+    from importlib import resources
+
+    from sitstand.scenarios.scenario import parse_scenario
+
+    text = (resources.files("sitstand") / "scenarios" / "presets" / "aided-spring.toml").read_text()
+
+    def device(**values):
+        data = tomllib.loads(text)
+        data["device"].update(values)
+        return parse_scenario(data, source="s.toml")
+
+    assert device(force="spring", free_length_m=1.5).device.free_length_m == 1.5
+    only_spring = r"device.free_length_m: only for device.force = 'spring'$"
+    with pytest.raises(InputError, match=only_spring):
+        device(force="push", free_length_m=1.5)
+    with pytest.raises(InputError, match=r"device.free_length_m: must be > 0, got 0.0$"):
+        device(force="spring", free_length_m=0.0)
+    with pytest.raises(InputError, match=r"device.free_length_m: must be within 0-5 m, got 7$"):
+        device(force="spring", free_length_m=7.0)

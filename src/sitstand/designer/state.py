@@ -54,7 +54,8 @@ WHERE = "request"
 REQUEST_KEYS = {"scenario", "subject", "strength", "device", "duration_s", "capacity", "goal",
                 "starts"}
 SUBJECT_KEYS = {"mass_kg", "height_m", "sex", "age_years"}
-DEVICE_KEYS = {"on", "stiffness_N_m", "ground_x_m", "force_max_N", "free_length_range_m",
+DEVICE_KEYS = {"on", "stiffness_N_m", "ground_x_m", "force_max_N", "free_length_m",
+               "free_length_range_m",
                "friction_mu"}
 
 

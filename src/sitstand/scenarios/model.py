@@ -210,8 +210,8 @@ def parameters_for(scenario: Scenario) -> np.ndarray:
     else:
         numbers = closed_parameter_vector(closed_chain(scenario, body))
         device = scenario.device
-        if device is not None and device.force == "spring" and device.stiffness_N_m is not None:
-            spring = [device.stiffness_N_m]
+        if device is not None and device.force == "spring":  # the fixed ones, in this order
+            spring = [v for v in (device.stiffness_N_m, device.free_length_m) if v is not None]
     lo, hi = cop_window(scenario, body)
     foot = body.foot
     feet = [body.feet_mass_kg, foot.com_x_m, foot.ankle_height_m, -lo, hi]
@@ -263,7 +263,7 @@ def structure_key(scenario: Scenario) -> str:
     """What fixes a built problem: scenarios with equal keys re-solve one build.
 
     The subject, the boundary values, a fixed duration, the torque capacities' values, a
-    fixed ground point or stiffness of the device, the centre of pressure's window, the
+    fixed ground point, stiffness or free length of the device, the centre of pressure's window, the
     seed and the number of starts are parameters; all else is structure.
     """
     device = scenario.device
@@ -271,6 +271,8 @@ def structure_key(scenario: Scenario) -> str:
         device = replace(device, ground_x_m=0.0)
     if device is not None and device.stiffness_N_m is not None:
         device = replace(device, stiffness_N_m=0.0)
+    if device is not None and device.free_length_m is not None:
+        device = replace(device, free_length_m=0.0)
     canonical = replace(
         scenario,
         name="",
@@ -400,9 +402,12 @@ def _aided_signals(
             z_parts.append(stiffness)
         else:
             p_spring.append(stiffness)
-        lo, hi = device.free_length_range_m
-        design.append(DesignVariable("free_length_m", lo, hi))
-        z_parts.append(free_length)
+        if device.free_length_m is None:
+            lo, hi = device.free_length_range_m
+            design.append(DesignVariable("free_length_m", lo, hi))
+            z_parts.append(free_length)
+        else:
+            p_spring.append(free_length)
     if device.ground_x_range_m is not None:
         ground_x = ca.SX.sym("ground_x")
         lo, hi = device.ground_x_range_m

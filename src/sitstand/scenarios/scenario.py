@@ -92,6 +92,8 @@ class Device:
         force_max_N: upper bound of the device's push, N.
         stiffness_range_N_m, free_length_range_m: co-design bounds of the spring.
         stiffness_N_m: a fixed stiffness (an NLP parameter) instead of co-designing it.
+        free_length_m: a fixed free length (an NLP parameter) instead of co-designing it
+            within ``free_length_range_m``.
         friction_mu: friction coefficient of the tip (the cone |F_x| ≤ μ F_y is imposed
             in ``push`` and ``spring`` modes), dimensionless.
         sleeve_mass_kg, rod_mass_kg: the device's two parts (upper sleeve pinned at the
@@ -105,6 +107,7 @@ class Device:
     stiffness_range_N_m: tuple[float, float] = (0.0, 20000.0)
     free_length_range_m: tuple[float, float] = (0.8, 2.0)
     stiffness_N_m: float | None = None
+    free_length_m: float | None = None
     friction_mu: float = 0.5
     sleeve_mass_kg: float = 0.6
     rod_mass_kg: float = 0.4
@@ -262,6 +265,7 @@ FILE_KEYS: dict[str, str] = {
     "device.stiffness_range_N_m": "range",
     "device.free_length_range_m": "range",
     "device.stiffness_N_m": "float",
+    "device.free_length_m": "float",
     "device.friction_mu": "float",
     "device.sleeve_mass_kg": "float",
     "device.rod_mass_kg": "float",
@@ -666,6 +670,7 @@ def _device(table: Any, where: str) -> Device:
         "sleeve_mass_kg",
         "rod_mass_kg",
         "stiffness_N_m",
+        "free_length_m",
     ):
         if key in table:
             values[key] = inputs.number(table[key], f"{where}.{key}")
@@ -675,6 +680,10 @@ def _device(table: Any, where: str) -> Device:
     for key in ("ground_x_range_m", "stiffness_range_N_m", "free_length_range_m"):
         if key in table:
             values[key] = inputs.pair(table[key], f"{where}.{key}")
+    if "free_length_m" in values and force != "spring":
+        raise InputError(f"{where}.free_length_m: only for device.force = 'spring'")
+    if values.get("free_length_m", 1.0) <= 0:
+        raise InputError(f"{where}.free_length_m: must be > 0, got {values['free_length_m']}")
     for key, (low, high, unit) in DEVICE_BOUNDS.items():
         value = values.get(key)
         for x in value if isinstance(value, tuple) else () if value is None else (value,):
@@ -754,6 +763,7 @@ DEVICE_BOUNDS = {
     "stiffness_N_m": (0.0, 1e6, "N/m"),
     "stiffness_range_N_m": (0.0, 1e6, "N/m"),
     "free_length_range_m": (0.0, 5.0, "m"),
+    "free_length_m": (0.0, 5.0, "m"),
 }
 """Plausible device values (ranges: both ends): a tip within a body length of the ankle,
 at most a tonne of push, a friction coefficient of at most 2, parts of at most 20 kg,
