@@ -52,7 +52,6 @@ class _Buffered:
     """
 
     def __init__(self, f: ca.Function, *fixed: np.ndarray) -> None:
-        self.function = f
         self._buffer, self._eval = f.buffer()
         self.inputs = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
         self.outputs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
@@ -235,7 +234,6 @@ def sqp(
     lam_g: np.ndarray,
     bounds: dict[str, np.ndarray],
     options: SQPOptions = SQPOptions(),
-    trace: list[tuple[Any, ...]] | None = None,
 ) -> SQPOutcome:
     """Solve from (x, λ) by SQP; see the module docstring.
 
@@ -276,9 +274,6 @@ def sqp(
             return SQPOutcome(False, "QP failed", x, dual[:n], dual[n:], f, g, iteration,
                               qp_iterations)
         violation = _violation(x, g, b)
-        if trace is not None:
-            trace.append((iteration, f, _worst(x, g, b), float(np.abs(d).max()),
-                          float(np.abs(H @ d).max()), float(np.abs(grad).max()), k))
         worst = _worst(x, g, b)
         if np.abs(d).max() <= options.step_tol and worst <= options.feasibility_tol:
             return SQPOutcome(True, "converged", x, new_dual[:n], new_dual[n:], f, g,
@@ -291,8 +286,6 @@ def sqp(
             return SQPOutcome(False, "line search failed", x, dual[:n], dual[n:], f, g,
                               iteration, qp_iterations)
         alpha, x = step
-        if trace is not None:
-            trace.append(("step", alpha, penalty))
         dual = dual + alpha * (new_dual - dual)
         try:
             f, grad, g, J = ev.first_order(x)

@@ -682,7 +682,7 @@ def _device(table: Any, where: str) -> Device:
             values[key] = inputs.pair(table[key], f"{where}.{key}")
     if "free_length_m" in values and force != "spring":
         raise InputError(f"{where}.free_length_m: only for device.force = 'spring'")
-    if values.get("free_length_m", 1.0) <= 0:
+    if "free_length_m" in values and values["free_length_m"] <= 0:
         raise InputError(f"{where}.free_length_m: must be > 0, got {values['free_length_m']}")
     for key, (low, high, unit) in DEVICE_BOUNDS.items():
         value = values.get(key)
