@@ -5,7 +5,14 @@ Targets (issue 14): ≤ 10 ms median for aided-spring, ≤ 1.5 ms for unaided, t
 the changes mass ±5 %, stature ±3 %, a joint's strength ±10 %, and for the device
 stiffness ±10 % and ground point ±2 cm, each a re-solve from the nominal prediction;
 beside it, in the same run, a cold one-start ``predict`` of the same changed scenarios
-(the baseline) and the re-solves' IPOPT iterations.
+(the baseline) and the re-solves' iterations.
+
+Same optimum (issue 14: "compare like with like"): a re-solve follows the previous
+optimum, so its reference is a cold IPOPT solve of the changed scenario from the same
+starting motion (the nominal prediction's, on the same problem, back-off walk included),
+to 1e-6 relative. How often that is also the best a cold one-start ``predict`` finds
+(its default start and the relaxed problem's optima) is counted beside it: the
+co-design has several local optima, and a change can make another one the best.
 """
 
 from __future__ import annotations
@@ -14,7 +21,7 @@ import statistics
 import time
 from dataclasses import replace
 
-from sitstand.scenarios.predict import prepare
+from sitstand.scenarios.predict import _motion, _numbers, prepare
 from sitstand.scenarios.scenario import load_scenario
 
 
@@ -40,7 +47,9 @@ def _measure(sc):
     predictor = prepare(sc)
     nominal = predictor.predict(starts=1, processes=1)
     predictor.resolve(sc, nominal)  # the warm solver's first build is not a re-solve
-    warm, cold, iterations, same, by_sqp = [], [], [], 0, 0
+    rows = nominal.summary["solver"]["feet_contact_rows"]
+    problem = predictor.relaxed if rows == "relaxed" else predictor
+    warm, cold, iterations, same, best, by_sqp = [], [], [], 0, 0, 0
     for changed in _changes(sc):
         start = time.perf_counter()
         p = predictor.resolve(changed, nominal)
@@ -50,9 +59,15 @@ def _measure(sc):
         start = time.perf_counter()
         c = predictor.predict(changed, starts=1, processes=1)
         cold.append(time.perf_counter() - start)
-        same += int(abs(p.best.objective - c.best.objective) <= 1e-6 * abs(c.best.objective))
+        alike = problem.compiled.solve(initial=_motion(nominal.best), **_numbers(changed))
+        same += int(_equal(p.best.objective, alike.objective))
+        best += int(_equal(p.best.objective, c.best.objective))
     return (statistics.median(warm), statistics.median(cold),
-            statistics.median(iterations), same, len(warm), by_sqp)
+            statistics.median(iterations), same, best, len(warm), by_sqp)
+
+
+def _equal(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-6 * abs(b)
 
 
 def run() -> list[tuple[str, float, str]]:
@@ -62,14 +77,17 @@ def run() -> list[tuple[str, float, str]]:
                                             stiffness_N_m=800.0))
     for name, sc, target in (("unaided", load_scenario("unaided"), 1.5),
                              ("aided-spring (k, ground fixed)", spring, 10.0)):
-        warm, cold, its, same, n, by_sqp = _measure(sc)
+        warm, cold, its, same, best, n, by_sqp = _measure(sc)
         rows += [
             (f"{name}: resolve, median of {n} changes (whole call)", warm * 1e3, "ms"),
             (f"{name}: (baseline) predict starts=1, same changes", cold * 1e3, "ms"),
             (f"{name}: resolve / predict", warm / cold, "×"),
             (f"{name}: resolve iterations (SQP or IPOPT), median", its, ""),
             (f"{name}: resolves answered by the SQP", by_sqp, f"of {n}"),
-            (f"{name}: resolves at the cold one-start optimum (1e-6)", same, f"of {n}"),
+            (f"{name}: resolves at the cold solve's optimum from the same motion (1e-6)",
+             same, f"of {n}"),
+            (f"{name}: resolves at the best optimum of predict starts=1 (1e-6)", best,
+             f"of {n}"),
             (f"{name}: target", target, "ms"),
         ]
     return rows

@@ -2,12 +2,10 @@
 
 The issue asks that a re-solve reach the optimum that a cold IPOPT solve of the new
 scenario reaches from the same starting motion, to 1e-6 relative, with the same validity
-verdict. The unaided rise does, for every change here. The spring device's problem has
-neighbouring local optima: after moving the ground point 2 cm, the warm solve
-(duals kept, mu_init 1e-5) found 15 880.6 and the cold one from the same motion 15 891.1,
-both local optima (each re-solved from itself stays). So for the device the test holds
-the re-solve to "no worse than the cold solve from the same motion", and the benchmark
-counts how often they coincide.
+verdict. Both rises do, for every change here. For the spring device that needed the
+back-off's walk to start from the untightened optimum in both (``SolveResult.walk``):
+a re-solve that began at the previous *tightened* optimum ended in a neighbouring local
+optimum (after moving the ground point 2 cm, 15 880.6 against the cold solve's 15 891.1).
 """
 
 from __future__ import annotations
@@ -48,10 +46,7 @@ def test_resolve_reaches_the_cold_solve_from_the_same_motion(name):
         problem = predictor.relaxed if relaxed else predictor
         cold = problem.compiled.solve(initial=_motion(previous.best), **_numbers(changed))
         assert warm.best.success and cold.success, label
-        if sc.device is None:
-            assert warm.best.objective == pytest.approx(cold.objective, rel=1e-6), label
-        else:
-            assert warm.best.objective <= cold.objective * (1 + 1e-6), label
+        assert warm.best.objective == pytest.approx(cold.objective, rel=1e-6), label
         checks, _ = predictor.audit(changed, cold)
         assert warm.success == all(c.ok or not c.applies for c in checks), label
         assert warm.summary["solver"]["starts"] == 1
@@ -67,3 +62,22 @@ def test_resolve_refuses_another_structure():
 
     with pytest.raises(InputError, match="rebuild it with prepare"):
         predictor.resolve(other, previous)
+
+
+def test_resolve_of_the_same_scenario_gives_the_same_answer():
+    """The walk is replayed from the untightened optimum, so nothing drifts."""
+    sc = replace(load_scenario("aided-spring"), starts=1)
+    sc = replace(sc, device=replace(sc.device, ground_x_range_m=None, stiffness_N_m=800.0))
+    predictor = prepare(sc)
+    previous = predictor.predict(processes=1)
+    assert previous.best.refinements >= 1  # the case this is about: a walk to replay
+    again = predictor.resolve(sc, previous)
+    assert again.best.objective == pytest.approx(previous.best.objective, rel=1e-6)
+    assert again.best.extra["method"] == "sqp"
+    first = previous.best.walk[0]  # the untightened optimum: a solve without back-off
+    compiled = predictor.compiled if previous.summary["solver"]["feet_contact_rows"] != \
+        "relaxed" else predictor.relaxed.compiled
+    untightened = compiled.solve(initial=_motion(previous.best), refine=False,
+                                 **_numbers(sc))
+    P = compiled.arguments(**_numbers(sc))["p"]
+    assert compiled.objective(first["x"], P) == pytest.approx(untightened.objective, rel=1e-6)

@@ -16,6 +16,17 @@ bound tightened (a back-off, through ``lbg``/``ubg``: no rebuild), at most
 ``max_refinements`` times. The back-off is local: only the two constrained samples on
 either side of a dip are tightened, by 1.5 times the deepest dip between them, so that a
 constraint active for a moment does not cost margin along the whole motion.
+
+The back-off depends on the path: different starting motions with the same untightened
+optimum would end at different tightened ones, 1e-4 to 4e-3 apart in objective. So the
+walk always starts at the untightened optimum, and a warm start (a re-solve after a
+small change) walks the back-off again with the same rule, from the untightened optimum
+on: it meets the cold solve's answer wherever the untightened optima meet. (Starting the
+warm walk's k-th solve from the previous walk's k-th was measured: with a real change,
+mass ±5 % or stature ±3 %, the SQP failed more often from there than from the walk's own
+last solve.) The walk's solves are small moves from an optimum, which the dense active-set SQP
+(:mod:`sitstand.optimize.sqp`) does in a few iterations where IPOPT takes tens; IPOPT
+takes over when it does not converge.
 """
 
 from __future__ import annotations
@@ -63,6 +74,9 @@ class SolveResult:
         build_time_s, solve_time_s: time to build (once), time inside IPOPT for this solve.
         total_time_s: this call's wall time, checks and re-check included.
         refinements: how many back-off re-solves were needed.
+        walk: ``[{"x", "lam_x", "lam_g"}, …]``, the solution of each solve of the
+            back-off's walk, the untightened one first (a warm start from this result
+            starts there). Empty when the first solve failed.
         x, lam_x, lam_g: NLP primal and dual solution.
         duration: T, s.  control_points: (m + 3, n).  design: name -> value.
         time: (N,) sample times, s.  q, qd, qdd: (N, n).  signals: name -> (N, k).
@@ -99,6 +113,7 @@ class SolveResult:
     segments: int
     seed: int | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    walk: list[dict[str, np.ndarray]] = field(default_factory=list)
 
     @property
     def success(self) -> bool:
@@ -195,18 +210,21 @@ def solve(
             an x vector, or a dict (see :func:`initial_x`).
         boundary: new boundary values of the same structure.
         duration: new fixed duration (s) or new bounds (a ``Duration``).
-        warm_start: start the multipliers from ``initial`` (a ``SolveResult``). Its
-            back-off is not carried over: tried on the aided-spring re-solves, it made
-            them faster (median 1054 → 716 ms) but only 2 of 10 reached the cold solve's
-            optimum, against 8 of 10 without.
+        warm_start: start from ``initial``'s (a ``SolveResult``) untightened solution,
+            primal and dual, and walk the back-off from there (see the module
+            docstring). Carrying the back-off over instead was measured on the
+            aided-spring re-solves: faster (median 1054 → 716 ms, or 24 ms unchanged),
+            but only 2 of 10 reached the cold solve's optimum.
         refine: back off constraints that dip between samples and re-solve.
         max_refinements: at most this many re-solves.
         seed: recorded in the result (multistart).
         method: ``"ipopt"``, or ``"sqp"``: the dense active-set SQP of
             :mod:`sitstand.optimize.sqp` (from ``initial``'s multipliers when
             ``warm_start``), and IPOPT from the same start if it does not converge; the
-            result's ``extra["method"]`` says which answered. For re-solves next to a
-            known optimum (:meth:`~sitstand.scenarios.predict.Predictor.resolve`).
+            result's ``extra["method"]`` says which answered the first solve. For
+            re-solves next to a known optimum
+            (:meth:`~sitstand.scenarios.predict.Predictor.resolve`). The back-off's
+            re-solves try the SQP with either method.
 
     Raises:
         InputError: only for input that is wrong before solving.
@@ -217,7 +235,9 @@ def solve(
     args = compiled.arguments(parameters, boundary, duration)
     evaluators = compiled.evaluators(args["p"]) if method == "sqp" else None
     answered_by = "ipopt"
-    x0 = initial_x(compiled, initial, args)
+    warm = warm_start and isinstance(initial, SolveResult)
+    replay = initial.walk if warm else []
+    x0 = initial_x(compiled, replay[0]["x"] if replay else initial, args)
     lbg, ubg = args["lbg"], args["ubg"]
     rows = compiled.rows
     per_sample = rows.kind == RowKind.SIGNAL
@@ -225,8 +245,10 @@ def solve(
     margin_lo = np.zeros(int(per_sample.sum()))  # back-off of each per-sample row
     margin_hi = np.zeros_like(margin_lo)
     lam = None
-    if warm_start and isinstance(initial, SolveResult):
-        lam = (initial.lam_x, initial.lam_g)
+    if warm:
+        first = replay[0] if replay else {"lam_x": initial.lam_x, "lam_g": initial.lam_g}
+        lam = (first["lam_x"], first["lam_g"])
+    walk: list[dict[str, np.ndarray]] = []
     solve_time = 0.0
     iterations = 0
     refinements = 0
@@ -246,11 +268,11 @@ def solve(
             fast = _sqp_solution(evaluators, call, lam) if evaluators is not None else None
             if fast is not None:
                 sol, stats = fast
-                answered_by = "sqp"
             else:
                 sol = solver(**call)
                 stats = solver.stats()
-                answered_by = "ipopt"
+            if not refinements:
+                answered_by = "sqp" if fast is not None else "ipopt"
         except Exception as error:  # an evaluation error, a solver crash: a failed result
             solve_time += time.perf_counter() - t0
             return _failed(compiled, x, args, f"failed: {error}".splitlines()[0], solve_time,
@@ -264,11 +286,15 @@ def solve(
         status = _IPOPT_STATUS.get(return_status, "failed")
         if not np.all(np.isfinite(x)):
             status = "failed"
+        if status in SUCCESS:
+            walk.append({"x": x, "lam_x": lam[0], "lam_g": lam[1]})
         dense = _dense_check(compiled, x, args)
         if (
             refine and status in SUCCESS and r and refinements < max_refinements
             and dense["violation"] > compiled.problem.tolerance
         ):
+            if evaluators is None:  # the walk's small moves: the SQP's job (IPOPT's if not)
+                evaluators = compiled.evaluators(args["p"])
             tol = compiled.problem.tolerance
             margin_lo += 1.5 * np.where(dense["dip_lo"] > tol, dense["dip_lo"], 0.0)
             margin_hi += 1.5 * np.where(dense["dip_hi"] > tol, dense["dip_hi"], 0.0)
@@ -279,6 +305,7 @@ def solve(
     result = _result(compiled, x, g, lam, args, stats, status, return_status, dense,
                      solve_time, t_start, iterations, refinements, seed, objective)
     result.extra["method"] = answered_by
+    result.walk = walk
     return result
 
 
