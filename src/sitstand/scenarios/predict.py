@@ -47,7 +47,7 @@ DENSE_SAMPLES = 201
 """Samples of the reported trajectory (uniform in time, both ends included)."""
 RELAXED_OPTIMA = 3
 """When the feet's contact rows bind, the full problem starts from this many of the
-relaxed problem's best optima (see :class:`Predictor`)."""
+relaxed problem's best distinct optima (see :class:`Predictor`)."""
 
 
 @dataclass
@@ -138,7 +138,8 @@ class Predictor:
                 # named motions and from the default start (from all the seeded starts
                 # if no relaxed start succeeded).
                 rows = "imposed"
-                solved = sorted((r for r in results if r.success), key=lambda r: r.objective)
+                solved = _distinct(sorted((r for r in results if r.success),
+                                          key=lambda r: r.objective))
                 more = [(f"the relaxed optimum {k + 1}", _motion(r))
                         for k, r in enumerate(solved[:RELAXED_OPTIMA])]
                 if sc.limits.capacity:
@@ -318,6 +319,27 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
         "boundary": _boundary(sc),
         "duration": _duration(sc) if sc.duration_range_s else sc.duration_s,
     }
+
+
+def _distinct(results: list[SolveResult]) -> list[SolveResult]:
+    """The results less those that found the same optimum as an earlier one (objective
+    within 1e-6 relative, every control point within 1e-4 rad, the duration and design
+    values within 1e-4): starting another problem from the same optimum twice only
+    costs its solve (on the default aided-spring compare, the relaxed problem's nine
+    starts all found one optimum)."""
+
+    def same(a: SolveResult, b: SolveResult) -> bool:
+        return (abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
+                and abs(a.duration - b.duration) <= 1e-4
+                and np.allclose(a.control_points, b.control_points, rtol=0.0, atol=1e-4)
+                and all(abs(v - b.design.get(k, np.inf)) <= 1e-4 * max(1.0, abs(v))
+                        for k, v in a.design.items()))
+
+    kept: list[SolveResult] = []
+    for r in results:
+        if not any(same(r, k) for k in kept):
+            kept.append(r)
+    return kept
 
 
 def _motion(result: SolveResult) -> dict[str, Any]:
