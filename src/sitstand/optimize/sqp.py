@@ -142,7 +142,10 @@ class SQPOptions:
             re-solve next to an optimum takes 4–7; one that needs many more has left the
             optimum's neighbourhood (on the aided-spring rise after a 3 % change of
             stature, 21 iterations ended 0.6 % above the optimum IPOPT finds from the
-            same motion), and IPOPT is the better judge of where it goes.
+            same motion), and IPOPT is the better judge of where it goes. Measured again
+            on the re-solve benchmark's ten aided-spring changes: at 15 or 20 the SQP
+            answers 7 instead of 5 (median 180 against 364 ms), but one of them ends in
+            another local optimum than the cold solve from the same motion.
         step_tol: converged when ‖d‖∞ ≤ step_tol …
         feasibility_tol: … and every bound and row holds to this (in their own units).
         hessian_floor: reflected eigenvalues are at least this fraction of the largest.
