@@ -151,7 +151,7 @@ values = [140.0]
     assert sc.limits.torque_max == {"knee": 0.5 * 3.0 * 80.0}
     # a varied ground point is fixed, not optimised
     assert sc.device.ground_x_m == 0.3 and sc.device.ground_x_range_m is None
-    assert sc.device.free_length_range_m == (1.2, 1.2)
+    assert sc.device.free_length_m == 1.2  # a parameter: one build for every value
     assert sc.device.stiffness_N_m == 4000.0
     assert sc.limits.q_max[1] == pytest.approx(math.radians(140.0))
     np.testing.assert_array_equal(sc.limits.q_min, base.limits.q_min)

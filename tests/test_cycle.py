@@ -122,8 +122,8 @@ def test_the_sit_down_is_the_rise_reversed_on_the_same_spring(cycle: Cycle) -> N
     assert device is not None and device.ground_x_range_m is None
     assert device.stiffness_N_m == cycle.spring.stiffness_N_m
     assert device.ground_x_m == cycle.spring.ground_x_m
-    assert cycle.sit_down.best.design == {"free_length_m": pytest.approx(
-        cycle.rise.best.design["free_length_m"], rel=1e-12)}
+    assert device.free_length_m == cycle.rise.best.design["free_length_m"]
+    assert cycle.sit_down.best.design == {}  # stiffness, free length, ground: parameters
     assert cycle.sit_down.summary["device_ground_x_m"] == cycle.spring.ground_x_m
     assert sit["device_length_m"][-1] == pytest.approx(rise["device_length_m"][0], abs=1e-12)
     # the model is symmetric under time reversal (no friction, the spring conservative, an

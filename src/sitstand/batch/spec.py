@@ -35,9 +35,10 @@ message). Vectors of the three human joints take the joint's name as the last pa
 * ``device.ground_x_m``: the tip's ground point; a varied or set ground point is an
   input of the case, so a scenario that would optimise it (``device.ground_x_range_m``)
   gets it fixed;
-* ``device.free_length_m``: a given spring's free length (fixes the co-design range
-  ``device.free_length_range_m`` at the value; ``device.stiffness_N_m`` is a scenario
-  key of its own: a given stiffness instead of a co-designed one).
+
+``device.free_length_m`` and ``device.stiffness_N_m`` are scenario keys: a given spring's
+free length and stiffness instead of co-designed ones. Both are NLP parameters, so the
+cases of a sweep over them share one build.
 
 ``scenario`` may itself be varied (``values`` only). A ``device.*`` key does not apply to
 a scenario without the device: it is left out of that case (its column is empty there).
@@ -150,9 +151,6 @@ def _registry() -> dict[str, KeyInfo]:
             "float", ("limits", "torque_max_Nm", joint), derived="fraction"
         )
     keys["device.ground_x_m"] = replace(keys["device.ground_x_m"], derived="ground")
-    keys["device.free_length_m"] = KeyInfo(
-        "float", ("device", "free_length_range_m"), derived="pin", device=True
-    )
     return keys
 
 
@@ -452,7 +450,6 @@ def resolve(spec: SweepSpec, values: dict[str, Any]) -> tuple[Scenario, dict[str
     has_device = base.scenario.model == "human-device"
     data = copy.deepcopy(base.data)
     applied: dict[str, Any] = {}
-    pins: dict[str, float] = {}
     fractions: dict[str, float] = {}
     settings = {**spec.set, **values}
     for key, value in settings.items():
@@ -464,9 +461,7 @@ def resolve(spec: SweepSpec, values: dict[str, Any]) -> tuple[Scenario, dict[str
             continue
         if key in values:
             applied[key] = value
-        if info.derived == "pin":
-            pins[info.path[-1]] = float(value)
-        elif info.derived == "fraction":
+        if info.derived == "fraction":
             fractions[info.path[-1]] = float(value)
         else:
             _write(data, info, value, base.scenario)
@@ -492,18 +487,6 @@ def resolve(spec: SweepSpec, values: dict[str, Any]) -> tuple[Scenario, dict[str
         scenario = parse_scenario(data, source=base.source, default_name=base.scenario.name)
     except InputError as exc:
         raise InputError(f"{where}: {exc}") from None
-    if pins:
-        assert scenario.device is not None
-        dev = scenario.device
-        for name, value in pins.items():
-            key = "device." + name.replace("_range", "")
-            if not math.isfinite(value) or value <= 0:
-                raise InputError(f"{where}: {key}: must be > 0, got {value}")
-            if dev.force != "spring":
-                raise InputError(f"{where}: {key}: only for device.force = 'spring'")
-        pinned: dict[str, Any] = {name: (value, value) for name, value in pins.items()}
-        dev = replace(dev, **pinned)
-        scenario = replace(scenario, device=dev)
     return scenario, applied
 
 

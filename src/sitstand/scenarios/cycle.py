@@ -13,10 +13,8 @@ full extension; it "gives back force based on energy recovered in stand to sit m
    rate (0, 0, −0.85) rad/s becomes the sit-down's (0, 0, +0.85) at seat contact; same
    duration, criteria and constraints) on *the spring that was built*: the stiffness is
    fixed (``Device.stiffness_N_m``, an NLP parameter), the ground point is fixed
-   (``ground_x_range_m = None``) and the free length is fixed by a **degenerate co-design
-   range** ``free_length_range_m = (L0, L0)`` (a design variable with equal bounds,
-   which IPOPT treats as fixed): no change of the scenario or the model was needed, and
-   the sit-down's summary still shows the free length under ``design``;
+   (``ground_x_range_m = None``) and so is the free length (``Device.free_length_m``, an
+   NLP parameter too): one build serves every spring;
 3. **the lock** at L_lock = the device length at standing, and the load the locked
    frame carries there (:func:`locked_hold`);
 4. **the energy**: the spring's work in each motion, by Gauss–Legendre quadrature of the
@@ -256,7 +254,7 @@ def spring_of(rise: Prediction) -> Spring:
     k = design.get("stiffness_N_m", device.stiffness_N_m)
     return Spring(
         stiffness_N_m=float(k if k is not None else 0.0),
-        free_length_m=float(design["free_length_m"]),
+        free_length_m=float(design.get("free_length_m", device.free_length_m)),
         ground_x_m=float(design.get("ground_x_m", device.ground_x_m)),
     )
 
@@ -266,8 +264,8 @@ def sit_down_scenario(rise: Scenario, spring: Spring, duration_s: float) -> Scen
 
     Args:
         rise: the rise's scenario (a spring device).
-        spring: the spring built for it (fixed: stiffness as a parameter, the ground point
-            as a parameter, the free length as a design variable with equal bounds).
+        spring: the spring built for it (fixed: stiffness, free length and ground point
+            as parameters).
         duration_s: the rise's (solved) duration, s; the sit-down takes as long.
     """
     return replace(
@@ -281,14 +279,13 @@ def sit_down_scenario(rise: Scenario, spring: Spring, duration_s: float) -> Scen
 
 
 def fixed_spring(scenario: Scenario, spring: Spring) -> Scenario:
-    """A spring scenario on a given spring, nothing co-designed: stiffness and ground point
-    as NLP parameters, the free length a design variable with equal bounds."""
+    """A spring scenario on a given spring, nothing co-designed: stiffness, free length
+    and ground point as NLP parameters."""
     device = scenario.device
     assert device is not None and device.force == "spring"
     return replace(scenario, device=replace(
         device, stiffness_N_m=spring.stiffness_N_m, ground_x_m=spring.ground_x_m,
-        ground_x_range_m=None,
-        free_length_range_m=(spring.free_length_m, spring.free_length_m)))
+        ground_x_range_m=None, free_length_m=spring.free_length_m))
 
 
 def _sit_down_text(rise: Scenario, spring: Spring, duration_s: float) -> str:
@@ -299,8 +296,7 @@ def _sit_down_text(rise: Scenario, spring: Spring, duration_s: float) -> str:
         "# spring the rise designed (stiffness, free length and ground point fixed).\n"
         f"# duration_s = {duration_s:.6g}\n"
         f"# device.stiffness_N_m = {spring.stiffness_N_m:.6g}\n"
-        f"# device.free_length_range_m = [{spring.free_length_m:.6g}, "
-        f"{spring.free_length_m:.6g}]\n"
+        f"# device.free_length_m = {spring.free_length_m:.6g}\n"
         f"# device.ground_x_m = {spring.ground_x_m:.6g}\n"
         "# The rise's scenario:\n" + rise.source_text
     )
