@@ -252,9 +252,11 @@ def spring_of(rise: Prediction) -> Spring:
     assert device is not None and device.force == "spring"
     design = rise.best.design
     k = design.get("stiffness_N_m", device.stiffness_N_m)
+    free_length = design.get("free_length_m", device.free_length_m)
+    assert free_length is not None  # designed, or given
     return Spring(
         stiffness_N_m=float(k if k is not None else 0.0),
-        free_length_m=float(design.get("free_length_m", device.free_length_m)),
+        free_length_m=float(free_length),
         ground_x_m=float(design.get("ground_x_m", device.ground_x_m)),
     )
 
