@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sitstand.io.opensim_check import opensim_available, opensim_check
+from sitstand.io.opensim_check import opensim_check
 from sitstand.report.opensim_export import ID_SETUP, README, write_opensim_files
 from sitstand.report.prediction import run_result
 from sitstand.report.tables import read_trajectory_csv, write_trajectory_csv
@@ -41,14 +41,6 @@ from sitstand.scenarios.scenario import load_scenario
 MEDIAN_NM = 1e-2
 EVERY_NM = 1.0
 PRESETS = ("unaided", "aided-spring")
-
-
-@pytest.fixture(scope="module")
-def opensim() -> str:
-    ok, detail = opensim_available()
-    if not ok:
-        pytest.skip(f"OpenSim cannot be imported ({detail}); install it: pip install opensim")
-    return detail
 
 
 @pytest.fixture(scope="module")

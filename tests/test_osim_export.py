@@ -29,7 +29,7 @@ from sitstand.dynamics.compiled import InverseDynamics
 from sitstand.dynamics.ground import Feet
 from sitstand.dynamics.newton_euler import PointForce, rnea
 from sitstand.errors import InputError
-from sitstand.io.opensim_check import WORKER, opensim_available, opensim_check
+from sitstand.io.opensim_check import WORKER, opensim_check
 from sitstand.io.opensim_files import (
     GroundReaction,
     write_coordinates,
@@ -52,14 +52,6 @@ DT = 0.01  # 100 Hz; the tool's spline derivatives are then good to ~1e-6 N·m
 PAD = 0.25  # samples beyond [0, T]: the spline's end conditions stay outside the window
 TOLERANCE_NM = 1e-3
 GROUND_POINT = (0.45, 0.0, 0.0)  # the device's tip, in front of the ankle, m
-
-
-@pytest.fixture(scope="module")
-def opensim() -> str:
-    ok, detail = opensim_available()
-    if not ok:
-        pytest.skip(f"OpenSim cannot be imported ({detail}); install it: pip install opensim")
-    return detail
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from report_synthetic import FEET_COM_X, compare_folder, subject_chain, unaided_run
 
-from sitstand.io.opensim_check import opensim_available, opensim_check
+from sitstand.io.opensim_check import opensim_check
 from sitstand.io.opensim_files import read_storage, write_coordinates
 from sitstand.report.opensim_export import (
     MAX_STEP_S,
@@ -27,14 +27,6 @@ from sitstand.report.opensim_export import (
 )
 
 TOLERANCE_NM = 1e-3
-
-
-@pytest.fixture(scope="module")
-def opensim() -> str:
-    ok, detail = opensim_available()
-    if not ok:
-        pytest.skip(f"OpenSim cannot be imported ({detail}); install it: pip install opensim")
-    return detail
 
 
 @pytest.fixture(scope="module")
