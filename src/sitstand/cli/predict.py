@@ -44,6 +44,16 @@ if TYPE_CHECKING:
 
 def subject_options(function: Callable[..., Any]) -> Callable[..., Any]:
     """The options every prediction command shares."""
+    return _with_options(function, frames=True)
+
+
+def subject_options_without_frames(function: Callable[..., Any]) -> Callable[..., Any]:
+    """:func:`subject_options` less ``--frames``, for a command that writes no animation
+    (an option that is accepted and then ignored would mislead)."""
+    return _with_options(function, frames=False)
+
+
+def _with_options(function: Callable[..., Any], frames: bool) -> Callable[..., Any]:
     options = [
         click.option(
             "--subject",
@@ -78,7 +88,7 @@ def subject_options(function: Callable[..., Any]) -> Callable[..., Any]:
             type=click.IntRange(1, MAX_STARTS),
             help="Multistart count (default: the scenario's).",
         ),
-        click.option(
+        frames_option := click.option(
             "--frames",
             type=click.IntRange(2, MAX_FRAMES),
             default=40,
@@ -88,6 +98,8 @@ def subject_options(function: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--quiet", is_flag=True, help="Print nothing but errors."),
         click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON."),
     ]
+    if not frames:
+        options = [o for o in options if o is not frames_option]
     for option in reversed(options):
         function = option(function)
     return function
@@ -115,9 +127,9 @@ class Common:
     out_dir: str
     overwrite: bool
     starts: int | None
-    frames: int
     quiet: bool
     as_json: bool
+    frames: int = 40  # not an option of every command (strategies writes no animation)
 
     def subject(self) -> dict[str, Any]:
         """The subject options as :func:`sitstand.api.with_subject`'s arguments."""

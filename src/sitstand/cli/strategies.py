@@ -27,7 +27,7 @@ import click
 
 from sitstand.cli import cli
 from sitstand.cli.output import claim_out
-from sitstand.cli.predict import Common, Reporter, subject_options, verdict_line
+from sitstand.cli.predict import Common, Reporter, subject_options_without_frames, verdict_line
 from sitstand.io.inputs import MAX_DURATION_S, within
 
 if TYPE_CHECKING:
@@ -44,7 +44,7 @@ imports the solver, which a bad option must not wait for)."""
               help="Duration of the rise, s (default: the unaided preset's, 2 s).")
 @click.option("--strategy", "chosen", multiple=True, type=click.Choice(STRATEGY_NAMES),
               help="A strategy to compare (repeatable; default: all five).")
-@subject_options
+@subject_options_without_frames
 def strategies(duration: float | None, chosen: tuple[str, ...], **options: Any) -> None:
     """Predict the same rise with every support strategy and compare them.
 
