@@ -59,6 +59,15 @@ def test_support_contact_forces_and_loop(name: str) -> None:
             "shoulder and elbow within the arms' strength", *own} <= names
     t_off = p.best.design["handoff_s"]
     assert 0.2 <= t_off <= 1.7
+    # the summary reports the arms' part of what was minimised (criterion: effort only)
+    summary, traj = p.summary, p.trajectory
+    assert summary["effort_joints"][-2:] == ["shoulder", "elbow"]
+    assert summary["dynamic_effort_arms"] > 0.0
+    assert summary["dynamic_effort"] == pytest.approx(p.best.objective, rel=1e-3)
+    assert summary["peak_abs_torque_arms_Nm"]["shoulder"] == np.abs(
+        traj["shoulder_tau_Nm"]).max()
+    assert summary["peak_hand_force_N"] == pytest.approx(
+        np.hypot(traj["hand_force_x_N"], traj["hand_force_y_N"]).max(), rel=1e-12)
     s = np.linspace(0.0, 1.0, 81)
     ev = pr.evaluate(p, s)
     sig = ev["signals"]

@@ -230,6 +230,8 @@ class Predictor:
                 cop = {"min": float(reported.min()), "max": float(reported.max())}
         build_time = self.build_time_s + (self.relaxed.build_time_s if self.relaxed else 0.0)
         summary = _summary(sc, self.model, best, results, trajectory, build_time, wall)
+        if "arm_torque" in dense["signals"]:
+            _add_arms(summary, sc, trajectory, dense["signals"])
         summary["solver"]["feet_contact_rows"] = rows if sc.feet == "contact" else "none"
         summary["solver"]["strength_rows"] = rows if sc.limits.capacity else "none"
         summary.update(capacity_use(sc, trajectory))
@@ -576,6 +578,9 @@ def _trajectory(sc: Scenario, model: ScenarioModel, dense: dict[str, Any]) -> di
         cop = np.where(s["grf"][:, 1] > 0, s["ground_moment"][:, 0] / s["grf"][:, 1], np.nan)
     out["cop_x_m"] = cop
     out["com_x_m"], out["com_y_m"] = s["com"][:, 0], s["com"][:, 1]
+    if "arm_torque" in s:  # hands on a support (issue 17): both arms together
+        out["shoulder_tau_Nm"], out["elbow_tau_Nm"] = s["arm_torque"][:, 0], s["arm_torque"][:, 1]
+        out["hand_force_x_N"], out["hand_force_y_N"] = s["hand_force"][:, 0], s["hand_force"][:, 1]
     if model.closed is not None:
         out["device_length_m"] = s["device_length"][:, 0]
         out["device_force_N"] = s["device_force"][:, 0]
@@ -587,6 +592,32 @@ def _trajectory(sc: Scenario, model: ScenarioModel, dense: dict[str, Any]) -> di
                 s["tip"][:, 1] > 0, np.abs(s["tip"][:, 0]) / s["tip"][:, 1], np.nan
             )
     return out
+
+
+def _add_arms(summary: dict[str, Any], sc: Scenario, traj: dict[str, np.ndarray],
+              signals: dict[str, np.ndarray]) -> None:
+    """The arms' part of a hands-on rise's summary (armrests, grab bar), in place.
+
+    Their effort is charged in the criterion (the shoulder's and elbow's torques, until
+    the hand-off), so ``dynamic_effort`` and ``effort_joints`` include it, and
+    ``dynamic_effort_arms`` says how much it is; ``dynamic_effort_human_joints`` stays
+    the three leg and trunk joints' (what a comparison with the unaided rise compares).
+    Torques and forces are both arms' together.
+    """
+    t = traj["time_s"]
+    charged = signals["tau"][:, -2:]  # the criterion's shoulder and elbow entries
+    arms = _integral(t, np.sum(charged**2, axis=1))
+    body = three_link_body(sc.subject)
+    force = float(np.max(np.hypot(traj["hand_force_x_N"], traj["hand_force_y_N"])))
+    summary["effort_joints"] = [*summary["effort_joints"], "shoulder", "elbow"]
+    summary["dynamic_effort"] = summary["dynamic_effort"] + arms
+    summary["dynamic_effort_arms"] = arms
+    summary["peak_abs_torque_arms_Nm"] = {
+        "shoulder": float(np.max(np.abs(traj["shoulder_tau_Nm"]))),
+        "elbow": float(np.max(np.abs(traj["elbow_tau_Nm"]))),
+    }
+    summary["peak_hand_force_N"] = force
+    summary["hand_force_body_weight_share"] = force / ((body.mass_kg + body.feet_mass_kg) * GRAVITY)
 
 
 def _integral(t: np.ndarray, y: Any) -> float:

@@ -161,14 +161,13 @@ def loads(run: StrategyRun) -> dict[str, Any]:
         return out
     ev = run.predictor.evaluate(p, np.linspace(0.0, 1.0, len(p.trajectory["time_s"])))
     if assist.kind in ("armrests", "grab-bar"):
-        F = ev["signals"]["hand_force"]
-        size = np.hypot(F[:, 0], F[:, 1])
-        arm = ev["signals"]["arm_torque"]
+        s = p.summary  # the arms' peaks (predict's _add_arms), on the same grid
         use = ev["signals"]["arm_use"]
         out.update(kind=f"both hands on the {'armrests' if assist.kind == 'armrests' else 'bar'}",
-                   peak_force_N=float(size.max()), body_weight_share=float(size.max() / weight),
-                   peak_shoulder_torque_Nm=float(np.max(np.abs(arm[:, 0]))),
-                   peak_elbow_torque_Nm=float(np.max(np.abs(arm[:, 1]))),
+                   peak_force_N=s["peak_hand_force_N"],
+                   body_weight_share=s["hand_force_body_weight_share"],
+                   peak_shoulder_torque_Nm=s["peak_abs_torque_arms_Nm"]["shoulder"],
+                   peak_elbow_torque_Nm=s["peak_abs_torque_arms_Nm"]["elbow"],
                    shoulder_strength_use_pct=float(100 * np.max(np.abs(use[:, 0]))),
                    elbow_strength_use_pct=float(100 * np.max(np.abs(use[:, 1]))),
                    handoff_s=float(p.best.design["handoff_s"]))
@@ -189,14 +188,8 @@ def loads(run: StrategyRun) -> dict[str, Any]:
 
 def arm_effort(run: StrategyRun) -> float:
     """The shoulder's and elbow's share of the effort as charged (N²·m²·s; 0 without
-    hands on a support), on the reported grid."""
-    p = run.prediction
-    assist = p.scenario.assist
-    if assist is None or assist.kind not in ("armrests", "grab-bar"):
-        return 0.0
-    t = p.trajectory["time_s"]
-    charged = run.predictor.evaluate(p, np.linspace(0.0, 1.0, len(t)))["signals"]["tau"][:, -2:]
-    return float(np.trapezoid(np.sum(charged**2, axis=1), t))
+    hands on a support), on the reported grid (the summary's ``dynamic_effort_arms``)."""
+    return float(run.prediction.summary.get("dynamic_effort_arms", 0.0))
 
 
 def strategy_entry(unaided: Prediction, run: StrategyRun) -> dict[str, Any]:
