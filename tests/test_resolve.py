@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from sitstand.scenarios.predict import _motion, _numbers, prepare
@@ -81,3 +82,52 @@ def test_resolve_of_the_same_scenario_gives_the_same_answer():
                                  **_numbers(sc))
     P = compiled.arguments(**_numbers(sc))["p"]
     assert compiled.objective(first["x"], P) == pytest.approx(untightened.objective, rel=1e-6)
+
+
+def _like_with_like(predictor, previous, changed):
+    """(the re-solve, the cold IPOPT solve of ``changed`` from ``previous``'s motion on
+    the same problem, that solve's audit)."""
+    warm = predictor.resolve(changed, previous)
+    info = warm.summary["solver"]
+    relaxed = "relaxed" in (info["feet_contact_rows"], info["strength_rows"])
+    problem = predictor.relaxed if relaxed else predictor
+    cold = problem.compiled.solve(initial=_motion(previous.best), **_numbers(changed))
+    checks, _ = problem.audit(changed, cold, problem.compiled.arguments(**_numbers(changed))["p"])
+    return warm, cold, all(c.ok or not c.applies for c in checks)
+
+
+# The hands-on presets cost 10-45 s a prediction here; test_arm_support runs them.
+@pytest.mark.parametrize("name", ["unaided", "aided", "aided-spring", "knee-assist", "helper"])
+def test_fast_path_equals_ipopt_on_every_preset(name):
+    """Issue 14: the re-solve's fast path (the SQP, IPOPT where it does not converge)
+    against the IPOPT reference, objective to 1e-6 and the same validity verdict."""
+    sc = replace(load_scenario(name), starts=1)
+    predictor = prepare(sc)
+    previous = predictor.predict(processes=1)
+    assert previous.success
+    changed = sc.with_subject(replace(sc.subject, mass_kg=sc.subject.mass_kg * 1.03))
+    warm, cold, valid = _like_with_like(predictor, previous, changed)
+    assert cold.success
+    assert warm.best.objective == pytest.approx(cold.objective, rel=1e-6)
+    assert warm.success == valid
+
+
+def test_fast_path_equals_ipopt_on_20_random_subjects():
+    """Twenty seeded small changes of the subject (mass ±5 %, stature ±3 %, either sex's
+    table kept) around the spring device's default rise, each re-solved from it."""
+    sc = replace(load_scenario("aided-spring"), starts=1)
+    sc = replace(sc, device=replace(sc.device, ground_x_range_m=None, stiffness_N_m=800.0))
+    predictor = prepare(sc)
+    previous = predictor.predict(processes=1)
+    rng = np.random.default_rng(14)
+    by_sqp = 0
+    for k in range(20):
+        s = sc.subject
+        subject = replace(s, mass_kg=s.mass_kg * rng.uniform(0.95, 1.05),
+                          height_m=s.height_m * rng.uniform(0.97, 1.03))
+        warm, cold, valid = _like_with_like(predictor, previous, sc.with_subject(subject))
+        assert cold.success, k
+        assert warm.best.objective == pytest.approx(cold.objective, rel=1e-6), k
+        assert warm.success == valid, k
+        by_sqp += warm.best.extra["method"] == "sqp"
+    assert by_sqp >= 10  # the fast path answers most (12 of 20 when this was written)

@@ -220,9 +220,10 @@ def solve(
         seed: recorded in the result (multistart).
         method: ``"ipopt"``, or ``"sqp"``: the dense active-set SQP of
             :mod:`sitstand.optimize.sqp` (from ``initial``'s multipliers when
-            ``warm_start``), and IPOPT from the same start if it does not converge; the
-            result's ``extra["method"]`` says which answered the first solve. For
-            re-solves next to a known optimum
+            ``warm_start``), and if it does not converge IPOPT: cold from ``initial``'s
+            motion when ``warm_start`` (the reference a re-solve is held to), else from
+            the same start. The result's ``extra["method"]`` says which answered the
+            first solve. For re-solves next to a known optimum
             (:meth:`~sitstand.scenarios.predict.Predictor.resolve`). The back-off's
             re-solves try the SQP with either method.
 
@@ -268,6 +269,14 @@ def solve(
             fast = _sqp_solution(evaluators, call, lam) if evaluators is not None else None
             if fast is not None:
                 sol, stats = fast
+            elif method == "sqp" and warm and not refinements:
+                # The fast path did not converge: the reference path, IPOPT from the
+                # previous answer's motion, cold, as a new solve from that motion runs
+                # (IPOPT warm-started from the previous optimum found another local
+                # optimum on 1 of 20 seeded subject changes, 1.2 % higher).
+                sol = compiled.solver(x0=initial_x(compiled, initial, args), p=args["p"],
+                                      lbx=args["lbx"], ubx=args["ubx"], lbg=lbg_k, ubg=ubg_k)
+                stats = compiled.solver.stats()
             else:
                 sol = solver(**call)
                 stats = solver.stats()

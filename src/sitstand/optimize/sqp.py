@@ -139,20 +139,25 @@ class SQPOptions:
 
     Attributes:
         max_iter: SQP iterations before giving up (the caller falls back to IPOPT). A
-            re-solve next to an optimum takes 4–7; one that needs many more has left the
-            optimum's neighbourhood (on the aided-spring rise after a 3 % change of
-            stature, 21 iterations ended 0.6 % above the optimum IPOPT finds from the
-            same motion), and IPOPT is the better judge of where it goes. Measured again
-            on the re-solve benchmark's ten aided-spring changes: at 15 or 20 the SQP
-            answers 7 instead of 5 (median 180 against 364 ms), but one of them ends in
-            another local optimum than the cold solve from the same motion.
+            re-solve next to an optimum takes 2–8. Longer runs find the answer more
+            often but not always the same one: on 20 seeded subject changes of the
+            aided-spring rise, at 25 the SQP answered 17 (10: 12), but one of them ended
+            2.9e-5 below the cold solve from the same motion (a nearby optimum 2e-7
+            apart before the back-off, x 0.01 apart: a flat valley); at 10 all 20
+            matched. (Earlier, 21 iterations after a 3 % change of stature ended 0.6 %
+            above IPOPT's optimum.)
         step_tol: converged when ‖d‖∞ ≤ step_tol …
         feasibility_tol: … and every bound and row holds to this (in their own units).
+        resolved_step: a line search that fails on a step below this (and feasible) is
+            convergence: the merit's change is then below its rounding (measured: an
+            aided-spring re-solve converging linearly, by 4× an iteration, failed its
+            line search at ‖d‖∞ = 2.8e-8 with the objective 2e-9 from IPOPT's).
         hessian_floor: reflected eigenvalues are at least this fraction of the largest.
     """
 
     max_iter: int = 10
     step_tol: float = 1e-8
+    resolved_step: float = 1e-6
     feasibility_tol: float = 1e-8
     hessian_floor: float = 1e-8
 
@@ -286,6 +291,12 @@ def sqp(
         slope = float(grad @ d) - penalty * violation  # directional derivative bound
         step = _line_search(ev, x, d, merit, slope, penalty, b, H, grad, J, g, sense, new_dual)
         if step is None:
+            if np.abs(d).max() <= options.resolved_step and worst <= options.feasibility_tol:
+                # Below what the merit resolves in double precision (its decrease would
+                # be ~1e-12 of its value): x is the answer to that precision.
+                return SQPOutcome(True, "converged (merit resolution)", x, new_dual[:n],
+                                  new_dual[n:], f, g, iteration, qp_iterations, worst,
+                                  float(np.abs(H @ d).max()))
             return SQPOutcome(False, "line search failed", x, dual[:n], dual[n:], f, g,
                               iteration, qp_iterations)
         alpha, x = step

@@ -161,17 +161,18 @@ class Predictor:
         """The prediction for ``scenario`` from one warm solve started at ``previous``.
 
         Meant for small changes (a slider of the live designer: mass, stature, stiffness,
-        ground point, a joint's strength): one solve from ``previous``'s primal *and* dual
-        solution on the problem that solved ``previous`` (the relaxed one when its rows
-        were verified inactive there), by the dense active-set SQP
-        (:mod:`sitstand.optimize.sqp`, which carries the active set over), or, if that
-        does not converge, by IPOPT with its warm-start options
-        (``warm_start_init_point``, ``mu_init`` 1e-5); ``best.extra["method"]`` says
-        which. The answer is audited and reported exactly as by
-        :meth:`predict` (trajectory, summary, validity); if the relaxed problem's answer
-        fails the audit, the full problem is solved once, from it. No multistart: a
-        re-solve follows ``previous``'s local optimum (the co-design has several);
-        :meth:`predict` explores, ``resolve`` tracks.
+        ground point, a joint's strength): one solve from ``previous``'s untightened
+        solution, primal *and* dual, on the problem that solved ``previous`` (the relaxed
+        one when its rows were verified inactive there), by the dense active-set SQP
+        (:mod:`sitstand.optimize.sqp`, which carries the active set over), then the
+        back-off's walk with the cold solve's rule (:mod:`sitstand.optimize.solve`). If
+        the SQP does not converge, IPOPT solves from ``previous``'s motion, cold: the
+        reference a re-solve is held to (the optimum a new solve from that motion
+        reaches). ``best.extra["method"]`` says which answered. The answer is audited
+        and reported exactly as by :meth:`predict` (trajectory, summary, validity); if
+        the relaxed problem's answer fails the audit, the full problem is solved once,
+        from it. No multistart: a re-solve follows ``previous``'s local optimum (the
+        co-design has several); :meth:`predict` explores, ``resolve`` tracks.
 
         Args:
             scenario: of this build's structure (else InputError, as :meth:`predict`).
