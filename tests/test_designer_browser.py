@@ -171,6 +171,23 @@ def test_the_designer_page(server, tmp_path):
             assert shared["device"]["stiffness_N_m"] == 850
             timings = aided_page.evaluate("window.designer.timings")
             print(f"aided: change to redraw {timings[-1]:.0f} ms")
+            # a given free length: tick its box, move it; it is a parameter then, not chosen
+            aided_page.evaluate("""() => {
+                const box = document.querySelector(
+                    'label[for="in-device-free_length_m"] input[type=checkbox]');
+                box.checked = true; box.dispatchEvent(new Event("change")); }""")
+            _settled(aided_page, 120)
+            chosen = after["summary"]["design"]["free_length_m"]
+            length = round(round(chosen / 0.005) * 0.005 + 0.01, 3)  # 1 cm longer
+            _set(aided_page, "device.free_length_m", length)
+            _settled(aided_page, 120)
+            given = aided_page.evaluate("window.designer.lastValid")
+            assert aided_page.get_attribute("#status", "data-status") == "solved"
+            assert "free_length_m" not in given["summary"]["design"]
+            shared = json.loads(urllib.parse.unquote(aided_page.url.split("#s=")[1]))
+            assert shared["device"]["free_length_m"] == length
+            assert max(abs(a - b) for a, b in zip(given["trajectory"]["device_force_N"],
+                                                  after["trajectory"]["device_force_N"])) > 1.0
 
             out, err = cli.communicate(timeout=120)
             assert cli.returncode == 0, err

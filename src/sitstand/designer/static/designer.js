@@ -19,6 +19,8 @@ const CONTROLS = [
   { group: "Strength (× model)", key: "strength.hip", label: "Hip", unit: "", min: 0.05, max: 1.5, step: 0.01 },
   { group: "Device", key: "device.on", label: "Device on", type: "checkbox", device: true },
   { group: "Device", key: "device.stiffness_N_m", label: "Stiffness", unit: "N/m", min: 0, max: 4000, step: 10, spring: true },
+  { group: "Device", key: "device.free_length_m", label: "Free length", unit: "m", min: 0.8, max: 2.0, step: 0.005, spring: true, optional: true,
+    unknown: "given (else chosen by the optimiser with the motion)" },
   { group: "Device", key: "device.ground_x_m", label: "Ground point", unit: "m", min: 0.05, max: 0.6, step: 0.005, device: true },
   { group: "Device", key: "device.force_max_N", label: "Force cap", unit: "N", min: 50, max: 1500, step: 10, device: true, rebuild: true },
   { group: "Task", key: "duration_s", label: "Duration", unit: "s", min: 1.0, max: 4.0, step: 0.05 },
@@ -68,7 +70,8 @@ function buildControls() {
   }
   const note = document.createElement("p"); note.className = "note";
   note.textContent = "⟳: a new problem is built on change (seconds). The spring's free length "
-    + "is chosen by the optimiser with the motion; the lock length is the device's length at standing.";
+    + "is chosen by the optimiser with the motion unless given (ticking it builds once; then it "
+    + "re-solves like the stiffness); the lock length is the device's length at standing.";
   form.appendChild(note);
 }
 
@@ -98,7 +101,7 @@ function control(c) {
     input.addEventListener("input", () => { show(input.value); changed(c.key, +input.value); });
     if (c.optional) {
       const known = document.createElement("input"); known.type = "checkbox"; known.checked = value !== undefined;
-      known.title = "given (else unknown: the strength model's 18-25 group)";
+      known.title = c.unknown || "given (else unknown: the strength model's 18-25 group)";
       known.addEventListener("change", () => { input.disabled = !known.checked; const v = known.checked ? +input.value : undefined; show(v); changed(c.key, v); });
       input.disabled = !known.checked;
       label.prepend(known); // the tick box before the name: the row keeps its three cells
