@@ -28,7 +28,13 @@ from sitstand.optimize.constraints import (
     window,
 )
 from sitstand.optimize.criteria import CRITERIA, criterion
-from sitstand.optimize.multistart import MultistartResult, Optimum, multistart, random_starts
+from sitstand.optimize.multistart import (
+    MultistartResult,
+    Optimum,
+    multistart,
+    random_starts,
+    solve_starts,
+)
 from sitstand.optimize.nlp import CompiledProblem, build
 from sitstand.optimize.problem import DesignVariable, Duration, Problem
 from sitstand.optimize.solve import SolveResult, solve
@@ -53,6 +59,7 @@ __all__ = [
     "multistart",
     "nonnegative",
     "random_starts",
+    "solve_starts",
     "ratio_window",
     "signal_bound",
     "solve",

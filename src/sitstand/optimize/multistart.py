@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from sitstand.errors import InputError
-from sitstand.optimize.solve import SolveResult, solve
+from sitstand.optimize.solve import SolveResult, initial_x, solve
 
 
 @dataclass
@@ -103,13 +103,51 @@ def random_starts(
     return np.array(out)
 
 
+Start = tuple[int | None, np.ndarray, str | None]
+"""One start of :func:`solve_starts`: ``(seed, x0, label)``. ``seed`` is recorded in the
+result (None: not a random start); ``label`` goes to its ``extra["start"]``."""
+
 _WORKER: dict[str, Any] = {}
 
 
-def _solve_one(job: tuple[int, np.ndarray]) -> SolveResult:
-    index, x0 = job
+def _solve_one(job: Start) -> SolveResult:
+    seed, x0, label = job
     kwargs = _WORKER["kwargs"]
-    return solve(_WORKER["compiled"], initial=x0, seed=index, **kwargs)
+    result = solve(_WORKER["compiled"], initial=x0, seed=seed, **kwargs)
+    if label is not None:
+        result.extra["start"] = label
+    return result
+
+
+def solve_starts(
+    compiled: Any, jobs: list[Start], processes: int = 2, **numbers: Any
+) -> tuple[list[SolveResult], int]:
+    """Solve from each start, side by side in ``processes`` forked workers (1, or in a
+    daemonic process, which may not fork: in this process, one after the other).
+
+    Each solve is independent of the others and of where it runs, so the results, in the
+    order of ``jobs``, do not depend on ``processes``.
+
+    Args:
+        numbers: ``parameters``, ``boundary``, ``duration``, as in
+            :func:`~sitstand.optimize.solve.solve`.
+
+    Returns:
+        ``(results, processes used)``.
+    """
+    if processes < 1:
+        raise InputError(f"processes: must be >= 1, got {processes}")
+    _WORKER.update(compiled=compiled, kwargs=numbers)
+    used = min(processes, len(jobs))
+    try:
+        if (used <= 1 or "fork" not in multiprocessing.get_all_start_methods()
+                or multiprocessing.current_process().daemon):
+            return [_solve_one(job) for job in jobs], 1
+        context = multiprocessing.get_context("fork")
+        with context.Pool(used) as pool:
+            return pool.map(_solve_one, jobs, chunksize=1), used
+    finally:
+        _WORKER.clear()
 
 
 def multistart(
@@ -149,24 +187,11 @@ def multistart(
         raise InputError(f"processes: must be >= 1, got {processes}")
     args = compiled.arguments(parameters, boundary, duration)
     x_starts = random_starts(compiled, starts, seed, spread, args)
-    jobs: list[tuple[int, np.ndarray]] = list(enumerate(x_starts))
+    jobs: list[Start] = [(k, x0, None) for k, x0 in enumerate(x_starts)]
     if include_default:
-        from sitstand.optimize.solve import initial_x
-
-        jobs.insert(0, (-1, initial_x(compiled, None, args)))
-    kwargs = {"parameters": parameters, "boundary": boundary, "duration": duration}
-    _WORKER.update(compiled=compiled, kwargs=kwargs)
-    used = min(processes, len(jobs))
-    try:
-        if used == 1 or "fork" not in multiprocessing.get_all_start_methods():
-            used = 1
-            results = [_solve_one(job) for job in jobs]
-        else:
-            context = multiprocessing.get_context("fork")
-            with context.Pool(used) as pool:
-                results = pool.map(_solve_one, jobs, chunksize=1)
-    finally:
-        _WORKER.clear()
+        jobs.insert(0, (-1, initial_x(compiled, None, args), None))
+    results, used = solve_starts(compiled, jobs, processes, parameters=parameters,
+                                 boundary=boundary, duration=duration)
     optima = distinct_optima(results, x_tolerance, f_tolerance)
     best = optima[0].result if optima else None
     return MultistartResult(best, optima, results, np.array([j[1] for j in jobs]),

@@ -29,8 +29,11 @@ from sitstand.optimize import (
     SolveResult,
     build,
     criterion,
-    multistart,
+    random_starts,
+    solve_starts,
 )
+from sitstand.optimize.multistart import Start, distinct_optima
+from sitstand.optimize.solve import initial_x
 from sitstand.scenarios.model import (
     ScenarioModel,
     cop_window,
@@ -138,8 +141,9 @@ class Predictor:
                 # named motions and from the default start (from all the seeded starts
                 # if no relaxed start succeeded).
                 rows = "imposed"
-                solved = _distinct(sorted((r for r in results if r.success),
-                                          key=lambda r: r.objective))
+                # once from each distinct optimum (the default compare's nine relaxed
+                # starts all found one, which was solved three times)
+                solved = [o.result for o in distinct_optima(results)]
                 more = [(f"the relaxed optimum {k + 1}", _motion(r))
                         for k, r in enumerate(solved[:RELAXED_OPTIMA])]
                 if sc.limits.capacity:
@@ -247,18 +251,16 @@ class Predictor:
         processes: int,
         others: list[tuple[str, dict[str, Any]]],
     ) -> list[SolveResult]:
-        """The default start, ``n_starts − 1`` seeded ones, then each named motion."""
-        results = [self.compiled.solve(**numbers)]
+        """The default start, ``n_starts − 1`` seeded ones, then each named motion, all
+        side by side in ``processes`` workers (:func:`~sitstand.optimize.solve_starts`)."""
+        compiled = self.compiled
+        args = compiled.arguments(**numbers)
+        jobs: list[Start] = [(None, initial_x(compiled, None, args), None)]
         if n_starts > 1:
-            runs = multistart(
-                self.compiled, starts=n_starts - 1, seed=sc.seed, processes=processes, **numbers
-            )
-            results += runs.results
-        for label, motion in others:
-            related = self.compiled.solve(initial=motion, **numbers)
-            related.extra["start"] = label
-            results.append(related)
-        return results
+            seeded = random_starts(compiled, n_starts - 1, sc.seed, args=args)
+            jobs += [(k, x0, None) for k, x0 in enumerate(seeded)]
+        jobs += [(None, initial_x(compiled, motion, args), label) for label, motion in others]
+        return solve_starts(compiled, jobs, processes, **numbers)[0]
 
     def evaluate(self, prediction: Prediction, s: np.ndarray) -> dict[str, Any]:
         """A prediction's solved motion and every signal at normalised times ``s``.
@@ -322,27 +324,6 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
         "boundary": _boundary(sc),
         "duration": _duration(sc) if sc.duration_range_s else sc.duration_s,
     }
-
-
-def _distinct(results: list[SolveResult]) -> list[SolveResult]:
-    """The results less those that found the same optimum as an earlier one (objective
-    within 1e-6 relative, every control point within 1e-4 rad, the duration and design
-    values within 1e-4): starting another problem from the same optimum twice only
-    costs its solve (on the default aided-spring compare, the relaxed problem's nine
-    starts all found one optimum)."""
-
-    def same(a: SolveResult, b: SolveResult) -> bool:
-        return (abs(a.objective - b.objective) <= 1e-6 * abs(b.objective)
-                and abs(a.duration - b.duration) <= 1e-4
-                and np.allclose(a.control_points, b.control_points, rtol=0.0, atol=1e-4)
-                and all(abs(v - b.design.get(k, np.inf)) <= 1e-4 * max(1.0, abs(v))
-                        for k, v in a.design.items()))
-
-    kept: list[SolveResult] = []
-    for r in results:
-        if not any(same(r, k) for k in kept):
-            kept.append(r)
-    return kept
 
 
 def _motion(result: SolveResult) -> dict[str, Any]:
