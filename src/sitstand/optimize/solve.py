@@ -24,9 +24,9 @@ small change) walks the back-off again with the same rule, from the untightened 
 on: it meets the cold solve's answer wherever the untightened optima meet. (Starting the
 warm walk's k-th solve from the previous walk's k-th was measured: with a real change,
 mass ±5 % or stature ±3 %, the SQP failed more often from there than from the walk's own
-last solve.) The walk's solves are small moves from an optimum, which the dense active-set SQP
-(:mod:`sitstand.optimize.sqp`) does in a few iterations where IPOPT takes tens; IPOPT
-takes over when it does not converge.
+last solve.) The walk's solves are small moves from an optimum, which the dense
+active-set SQP (:mod:`sitstand.optimize.sqp`) does in a few iterations where IPOPT takes
+tens; IPOPT takes over when it does not converge.
 """
 
 from __future__ import annotations
