@@ -68,6 +68,8 @@ def test_support_contact_forces_and_loop(name: str) -> None:
         traj["shoulder_tau_Nm"]).max()
     assert summary["peak_hand_force_N"] == pytest.approx(
         np.hypot(traj["hand_force_x_N"], traj["hand_force_y_N"]).max(), rel=1e-12)
+    for joint in ("shoulder", "elbow"):  # within the arms' strength, as imposed
+        assert np.abs(traj[f"{joint}_strength_use"]).max() <= 1 + 1e-6
     s = np.linspace(0.0, 1.0, 81)
     ev = pr.evaluate(p, s)
     sig = ev["signals"]

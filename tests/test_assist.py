@@ -77,6 +77,10 @@ def test_knee_exoskeleton_spares_the_knee(unaided, kind: str) -> None:  # type: 
         human = ev["signals"]["tau_human"][i]
         np.testing.assert_allclose(human, needed + [0.0, E[i], 0.0], atol=1e-7)
     assert p.summary["dynamic_effort"] < unaided.summary["dynamic_effort"]
+    # the reported trajectory has the exoskeleton's torque, on its own grid
+    reported = pr.evaluate(p, np.linspace(0, 1, len(p.trajectory["time_s"])))
+    np.testing.assert_array_equal(p.trajectory["knee_assist_tau_Nm"],
+                                  reported["signals"]["assist_torque"][:, 0])
     # the knee's peak falls, the exoskeleton is internal: the feet's force is unchanged
     assert p.summary["peak_abs_torque_Nm"]["knee"] < unaided.summary["peak_abs_torque_Nm"]["knee"]
 
@@ -105,6 +109,10 @@ def test_helper_lift_within_its_cone_and_spares_the_legs(unaided) -> None:  # ty
             sc.assist.point_from_hip_m, 0, 0])[:2], qs)])(ev["q"][i])
         free = _needed(sc, ev["q"][i], ev["qd"][i], ev["qdd"][i])
         np.testing.assert_allclose(needed, free - np.array(J).T @ F[i], atol=1e-7)
+    reported = pr.evaluate(p, np.linspace(0, 1, len(p.trajectory["time_s"])))
+    for k, axis in enumerate("xy"):  # the reported trajectory has the helper's force
+        np.testing.assert_array_equal(p.trajectory[f"helper_force_{axis}_N"],
+                                      reported["signals"]["helper_force"][:, k])
     # the lift carries part of the weight: the feet's peak vertical force is lower
     weight = p.trajectory["feet_grf_y_N"]
     assert weight.min() < unaided.trajectory["feet_grf_y_N"].min()

@@ -560,9 +560,17 @@ def _trajectory(sc: Scenario, model: ScenarioModel, dense: dict[str, Any]) -> di
         cop = np.where(s["grf"][:, 1] > 0, s["ground_moment"][:, 0] / s["grf"][:, 1], np.nan)
     out["cop_x_m"] = cop
     out["com_x_m"], out["com_y_m"] = s["com"][:, 0], s["com"][:, 1]
-    if "arm_torque" in s:  # hands on a support (issue 17): both arms together
+    # The help of the other strategies (issue 17), where the model has it
+    if "arm_torque" in s:  # hands on a support: both arms together
         out["shoulder_tau_Nm"], out["elbow_tau_Nm"] = s["arm_torque"][:, 0], s["arm_torque"][:, 1]
+        out["shoulder_strength_use"] = s["arm_use"][:, 0]  # over the arms' strength
+        out["elbow_strength_use"] = s["arm_use"][:, 1]
         out["hand_force_x_N"], out["hand_force_y_N"] = s["hand_force"][:, 0], s["hand_force"][:, 1]
+    if "helper_force" in s:  # a helper's lift at the trunk
+        out["helper_force_x_N"] = s["helper_force"][:, 0]
+        out["helper_force_y_N"] = s["helper_force"][:, 1]
+    if "assist_torque" in s:  # a knee exoskeleton's extension torque, both knees
+        out["knee_assist_tau_Nm"] = s["assist_torque"][:, 0]
     if model.closed is not None:
         out["device_length_m"] = s["device_length"][:, 0]
         out["device_force_N"] = s["device_force"][:, 0]

@@ -33,15 +33,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from sitstand.body.human import Subject, three_link_body
+from sitstand.report.parallel import run_jobs
 from sitstand.scenarios.predict import (
     GRAVITY,
     Prediction,
-    Predictor,
     comparison,
     prepare,
 )
@@ -63,13 +64,12 @@ class StrategyRun:
 
     Attributes:
         name: the strategy.
-        prediction: its prediction.
-        predictor: what solved it (to evaluate its signals).
+        prediction: its prediction (its trajectory has the strategy's help: hand,
+            helper or exoskeleton).
     """
 
     name: str
     prediction: Prediction
-    predictor: Predictor
 
 
 def task_scenarios(subject: Subject, duration_s: float | None = None,
@@ -120,21 +120,26 @@ def solve_strategies(
     strategies' problems contain the unaided rise when their help is nil."""
     say = progress or (lambda _text: None)
     base, scenarios = task_scenarios(subject, duration_s, starts, names)
-    predictor = prepare(base)
-    unaided = StrategyRun("unaided", predictor.predict(), predictor)
+    unaided = StrategyRun("unaided", prepare(base).predict())
     say(f"unaided: {unaided.prediction.status}")
-    runs = []
-    for name, sc in scenarios.items():
-        pr = prepare(sc)
-        # Not for hands on a support: from the unaided motion (arms idle, the hand-off
-        # early) the armrests' solve took 44 iterations, 4.2 s, to a worse optimum (effort
-        # 8117 against 7059 from the default start; 16 iterations, 1.4 s), measured on the
-        # default subject.
-        start_from = None if name in ("armrests", "grab-bar") else unaided.prediction
-        run = StrategyRun(name, pr.predict(start_from=start_from), pr)
-        say(f"{name}: {run.prediction.status}")
-        runs.append(run)
+    # The strategies side by side, a forked process a core (each then solves its own
+    # starts one after the other): independent problems, so the same answers as one
+    # after the other here (run_jobs falls back to that where it cannot fork).
+    say(f"{', '.join(scenarios)}: solving")
+    runs = run_jobs([partial(_strategy, name, sc, unaided.prediction)
+                     for name, sc in scenarios.items()])
+    for run in runs:
+        say(f"{run.name}: {run.prediction.status}")
     return unaided, runs
+
+
+def _strategy(name: str, sc: Scenario, unaided: Prediction) -> StrategyRun:
+    # Not for hands on a support: from the unaided motion (arms idle, the hand-off
+    # early) the armrests' solve took 44 iterations, 4.2 s, to a worse optimum (effort
+    # 8117 against 7059 from the default start; 16 iterations, 1.4 s), measured on the
+    # default subject.
+    start_from = None if name in ("armrests", "grab-bar") else unaided
+    return StrategyRun(name, prepare(sc).predict(start_from=start_from))
 
 
 def body_weight_N(subject: Subject) -> float:
@@ -159,27 +164,27 @@ def loads(run: StrategyRun) -> dict[str, Any]:
     if assist is None:
         out.update(kind="none", body_weight_share=0.0)
         return out
-    ev = run.predictor.evaluate(p, np.linspace(0.0, 1.0, len(p.trajectory["time_s"])))
+    traj = p.trajectory
     if assist.kind in ("armrests", "grab-bar"):
         s = p.summary  # the arms' peaks (predict's _add_arms), on the same grid
-        use = ev["signals"]["arm_use"]
         out.update(kind=f"both hands on the {'armrests' if assist.kind == 'armrests' else 'bar'}",
                    peak_force_N=s["peak_hand_force_N"],
                    body_weight_share=s["hand_force_body_weight_share"],
                    peak_shoulder_torque_Nm=s["peak_abs_torque_arms_Nm"]["shoulder"],
                    peak_elbow_torque_Nm=s["peak_abs_torque_arms_Nm"]["elbow"],
-                   shoulder_strength_use_pct=float(100 * np.max(np.abs(use[:, 0]))),
-                   elbow_strength_use_pct=float(100 * np.max(np.abs(use[:, 1]))),
+                   shoulder_strength_use_pct=float(
+                       100 * np.max(np.abs(traj["shoulder_strength_use"]))),
+                   elbow_strength_use_pct=float(100 * np.max(np.abs(traj["elbow_strength_use"]))),
                    handoff_s=float(p.best.design["handoff_s"]))
         return out
     if assist.kind == "helper":
-        F = ev["signals"]["helper_force"]
+        F = np.column_stack([traj["helper_force_x_N"], traj["helper_force_y_N"]])
         size = np.hypot(F[:, 0], F[:, 1])
         out.update(kind="helper's lift at a gait belt", peak_force_N=float(size.max()),
                    body_weight_share=float(size.max() / weight),
                    helper_force_N=F.tolist())
     else:
-        E = ev["signals"]["assist_torque"][:, 0]
+        E = traj["knee_assist_tau_Nm"]
         out.update(kind=f"knee exoskeleton ({assist.kind}) extension torque, both knees",
                    peak_torque_Nm=float(np.max(np.abs(E))), body_weight_share=0.0,
                    assist_torque_Nm=E.tolist())
