@@ -98,7 +98,7 @@ def _like_with_like(predictor, previous, changed):
 
 # The hands-on presets cost 10-45 s a prediction here; test_arm_support runs them.
 @pytest.mark.parametrize("name", ["unaided", "aided", "aided-spring", "knee-assist", "helper"])
-def test_fast_path_equals_ipopt_on_every_preset(name):
+def test_fast_path_equals_ipopt_on_the_presets(name):
     """Issue 14: the re-solve's fast path (the SQP, IPOPT where it does not converge)
     against the IPOPT reference, objective to 1e-6 and the same validity verdict."""
     sc = replace(load_scenario(name), starts=1)
