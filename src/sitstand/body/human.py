@@ -43,7 +43,7 @@ import numpy as np
 
 from sitstand.body.deleva import REFERENCE_STATURE_M, Sex, row
 from sitstand.errors import InputError
-from sitstand.mechanism.chain import Chain, EndFrame, Joint, JointType, Link
+from sitstand.mechanism.chain import GRAVITY, Chain, EndFrame, Joint, JointType, Link
 
 SEGMENTS = ("shank", "thigh", "hat")
 OVERRIDE_KEYS = ("length_m", "mass_kg", "com_from_proximal_m", "inertia_about_com_kgm2")
@@ -242,6 +242,11 @@ class ThreeLinkBody:
     def mass_kg(self) -> float:
         """Mass of the three links (the body less the feet), kg."""
         return self.shank.mass_kg + self.thigh.mass_kg + self.hat.mass_kg
+
+    @property
+    def weight_N(self) -> float:
+        """The whole body's weight, feet included, N."""
+        return (self.mass_kg + self.feet_mass_kg) * GRAVITY
 
 
 def _radius(options: LumpingOptions, r_sag: float, r_trans: float) -> float:

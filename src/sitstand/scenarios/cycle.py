@@ -44,7 +44,7 @@ from sitstand.mechanism.human_device import human_device_loop
 from sitstand.mechanism.kinematics import forward_kinematics
 from sitstand.mechanism.loop_solve import closed_form_expression
 from sitstand.scenarios.model import device_parts
-from sitstand.scenarios.predict import GRAVITY, Prediction, Predictor, prepare, unaided_twin
+from sitstand.scenarios.predict import Prediction, Predictor, prepare, unaided_twin
 from sitstand.scenarios.scenario import (
     DEVICE_BOUNDS,
     HUMAN_JOINTS,
@@ -394,7 +394,7 @@ def locked_hold(scenario: Scenario, q: np.ndarray, ground_x_m: float) -> LockedH
     free = -float(b @ tau0) / float(b @ b)
     load = max(0.0, free)
     tau, tip = (np.asarray(v, dtype=float).ravel() for v in hold(q, load))
-    weight = (body.mass_kg + body.feet_mass_kg) * GRAVITY
+    weight = body.weight_N
     return LockedHold(
         load_N=load,
         body_weight_share=load / weight,

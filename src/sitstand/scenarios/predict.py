@@ -20,7 +20,6 @@ import numpy as np
 from sitstand import __version__
 from sitstand.body.human import three_link_body
 from sitstand.errors import InputError
-from sitstand.mechanism.chain import GRAVITY
 from sitstand.optimize import (
     BoundaryConditions,
     CompiledProblem,
@@ -597,7 +596,6 @@ def _add_arms(summary: dict[str, Any], sc: Scenario, traj: dict[str, np.ndarray]
     t = traj["time_s"]
     charged = signals["tau"][:, -2:]  # the criterion's shoulder and elbow entries
     arms = _integral(t, np.sum(charged**2, axis=1))
-    body = three_link_body(sc.subject)
     force = float(np.max(np.hypot(traj["hand_force_x_N"], traj["hand_force_y_N"])))
     summary["effort_joints"] = [*summary["effort_joints"], "shoulder", "elbow"]
     summary["dynamic_effort"] = summary["dynamic_effort"] + arms
@@ -607,7 +605,7 @@ def _add_arms(summary: dict[str, Any], sc: Scenario, traj: dict[str, np.ndarray]
         "elbow": float(np.max(np.abs(traj["elbow_tau_Nm"]))),
     }
     summary["peak_hand_force_N"] = force
-    summary["hand_force_body_weight_share"] = force / ((body.mass_kg + body.feet_mass_kg) * GRAVITY)
+    summary["hand_force_body_weight_share"] = force / three_link_body(sc.subject).weight_N
 
 
 def _integral(t: np.ndarray, y: Any) -> float:
@@ -670,8 +668,7 @@ def _summary(
         "design": {k: float(v) for k, v in best.design.items()},
     }
     if device:
-        body = three_link_body(sc.subject)  # this scenario's (the build's may differ)
-        body_weight = (body.mass_kg + body.feet_mass_kg) * GRAVITY
+        body_weight = three_link_body(sc.subject).weight_N  # this scenario's, not the build's
         summary["device_peak_body_weight_share"] = float(traj["tip_grf_y_N"].max() / body_weight)
         summary["device_ground_x_m"] = float(
             best.design.get("ground_x_m", sc.device.ground_x_m if sc.device else np.nan)

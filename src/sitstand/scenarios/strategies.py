@@ -41,7 +41,6 @@ import numpy as np
 from sitstand.body.human import Subject, three_link_body
 from sitstand.report.parallel import run_jobs
 from sitstand.scenarios.predict import (
-    GRAVITY,
     Prediction,
     comparison,
     prepare,
@@ -143,8 +142,7 @@ def _strategy(name: str, sc: Scenario, unaided: Prediction) -> StrategyRun:
 
 
 def body_weight_N(subject: Subject) -> float:
-    body = three_link_body(subject)
-    return (body.mass_kg + body.feet_mass_kg) * GRAVITY
+    return three_link_body(subject).weight_N
 
 
 def loads(run: StrategyRun) -> dict[str, Any]:
