@@ -41,15 +41,10 @@ def test_resolve_reaches_the_cold_solve_from_the_same_motion(name):
     previous = predictor.predict(processes=1)
     assert previous.success
     for label, changed in _changes(sc):
-        warm = predictor.resolve(changed, previous)
-        info = warm.summary["solver"]
-        relaxed = "relaxed" in (info["feet_contact_rows"], info["strength_rows"])
-        problem = predictor.relaxed if relaxed else predictor
-        cold = problem.compiled.solve(initial=_motion(previous.best), **_numbers(changed))
+        warm, cold, valid = _like_with_like(predictor, previous, changed)
         assert warm.best.success and cold.success, label
         assert warm.best.objective == pytest.approx(cold.objective, rel=1e-6), label
-        checks, _ = predictor.audit(changed, cold)
-        assert warm.success == all(c.ok or not c.applies for c in checks), label
+        assert warm.success == valid, label
         assert warm.summary["solver"]["starts"] == 1
         assert warm.summary["subject"]["mass_kg"] == changed.subject.mass_kg
 
