@@ -125,8 +125,14 @@ def solve_strategies(
     # starts one after the other): independent problems, so the same answers as one
     # after the other here (run_jobs falls back to that where it cannot fork).
     say(f"{', '.join(scenarios)}: solving")
-    runs = run_jobs([partial(_strategy, name, sc, unaided.prediction)
-                     for name, sc in scenarios.items()])
+    # The longest first, so the others fill the second core meanwhile: the device
+    # (two problems, several starts) took 3.5 s warm against 0.4-0.9 s for each other
+    # strategy; started last it ended 5.8 s after the first one began.
+    order = sorted(scenarios, key=lambda name: scenarios[name].device is None)
+    solved = run_jobs([partial(_strategy, name, scenarios[name], unaided.prediction)
+                       for name in order])
+    by_name = dict(zip(order, solved, strict=True))
+    runs = [by_name[name] for name in scenarios]
     for run in runs:
         say(f"{run.name}: {run.prediction.status}")
     return unaided, runs
