@@ -77,15 +77,19 @@ def test_python_and_the_command_line_give_the_same_summary(preset: str, tmp_path
         np.testing.assert_array_equal(frame[name].to_numpy(), column, err_msg=name)
     log = (out / "solver.log").read_text()
     # one line per start of the reported problem (with the feet's rows imposed: the
-    # default start, the relaxed problem's optima, the unaided motion)
+    # relaxed problem's distinct optima, each naming the starts that reached it)
     assert on_disk["solver"]["starts"] == log.count("  start ") >= 1
+    imposed = on_disk["solver"]["feet_contact_rows"] == "imposed"
     if ss.load_scenario(preset).device is not None:  # the policy itself: the unaided
         # twin's motion is a start of an aided preset
-        assert "start default: solved" in log and "start the unaided motion: solved" in log
-        assert any(r.extra.get("start") == "the unaided motion"
-                   for r in python.prediction.results)
-    if on_disk["solver"]["feet_contact_rows"] == "imposed":
-        assert "start the relaxed optimum 1: solved" in log
+        if imposed:
+            assert "the unaided motion" in log  # within a relaxed optimum's start
+        else:
+            assert "start default: solved" in log and "start the unaided motion: solved" in log
+            assert any(r.extra.get("start") == "the unaided motion"
+                       for r in python.prediction.results)
+    if imposed:
+        assert "start the relaxed optimum 1 (reached from " in log
 
 
 def test_a_rise_as_a_table_a_figure_and_a_folder(rise: ss.Rise, tmp_path: Path) -> None:

@@ -12,7 +12,14 @@ import pytest
 from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.mechanism.kinematics import forward_kinematics, point_acceleration
 from sitstand.scenarios.model import closed_chain, structure_key
-from sitstand.scenarios.predict import Prediction, Predictor, comparison, prepare
+from sitstand.scenarios.predict import (
+    Prediction,
+    Predictor,
+    _motion,
+    _numbers,
+    comparison,
+    prepare,
+)
 from sitstand.scenarios.scenario import HUMAN_JOINTS, load_scenario
 
 G = 9.81
@@ -193,9 +200,19 @@ def test_the_unaided_rise_is_one_more_start_for_the_co_design() -> None:
     free the unaided start reached a better optimum, 7840 against 7881 N²·m²·s; with the
     CoP held in the foot both starts reach the same one, docs/validation.md.)"""
     unaided = prediction("unaided")  # the same task as aided-spring (Table 3.2, T = 2 s)
-    spring = predictor("aided-spring").predict(starts=1, start_from=unaided)
-    default = spring.results[0]
-    related = next(r for r in spring.results if r.extra.get("start") == "the unaided motion")
-    assert related.success and related.objective <= default.objective * (1 + 1e-6)
+    built = predictor("aided-spring")
+    spring = built.predict(starts=1, start_from=unaided)
+    # The heel binds: the full problem starts from the relaxed problem's optima, each
+    # labelled with the starts that reached it, the unaided motion among them.
+    assert spring.summary["solver"]["feet_contact_rows"] == "imposed"
+    labels = [r.extra["start"] for r in spring.results]
+    assert all(label.startswith("the relaxed optimum ") for label in labels), labels
+    assert any("the unaided motion" in label for label in labels), labels
     best = min((r for r in spring.results if r.success), key=lambda r: r.objective)
     assert spring.best is best and spring.summary["solver"]["starts"] == len(spring.results)
+    # The relaxed problem from the unaided motion reaches an optimum at least as good as
+    # from the default start.
+    assert built.relaxed is not None
+    relaxed = built.relaxed._solve_all(spring.scenario, _numbers(spring.scenario), 1, 1,
+                                       [("the unaided motion", _motion(unaided.best))])
+    assert relaxed[1].success and relaxed[1].objective <= relaxed[0].objective * (1 + 1e-6)

@@ -83,11 +83,14 @@ def test_compare_writes_comparison_and_summary(tmp_path: Path) -> None:
     assert comparison["unaided"]["duration_s"] == comparison["aided"]["duration_s"]
     summary = json.loads((out / "summary.json").read_text())
     assert REQUIRED <= set(summary) and set(summary["runs"]) == {"unaided", "aided"}
-    # The aided rise also starts from the unaided one (same task), and says so.
+    # The aided rise also starts from the unaided one (same task), and says so: the heel
+    # binds, so the full problem starts from the relaxed optima, each naming the starts
+    # that reached it.
     log = (out / "solver.log").read_text()
     aided_log = log[log.index("[aided"):]
-    assert summary["runs"]["aided"]["solver"]["starts"] == aided_log.count("  start ") >= 2
-    assert "start the unaided motion: solved" in aided_log
+    assert summary["runs"]["aided"]["solver"]["starts"] == aided_log.count("  start ") >= 1
+    assert "start the relaxed optimum 1 (reached from " in aided_log
+    assert "the unaided motion" in aided_log
 
 
 def test_a_failed_solve_writes_its_summary_and_exits_1(tmp_path: Path) -> None:

@@ -29,6 +29,8 @@ class Optimum:
 
     result: SolveResult
     starts: list[int] = field(default_factory=list)
+    members: list[SolveResult] = field(default_factory=list)
+    """Every result that reached it (``result`` first), in the order of their objectives."""
 
     @property
     def count(self) -> int:
@@ -215,7 +217,8 @@ def distinct_optima(
             )
             if same_f and same_x:
                 o.starts.append(r.seed if r.seed is not None else -1)
+                o.members.append(r)
                 break
         else:
-            optima.append(Optimum(r, [r.seed if r.seed is not None else -1]))
+            optima.append(Optimum(r, [r.seed if r.seed is not None else -1], [r]))
     return optima

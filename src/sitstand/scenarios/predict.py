@@ -65,8 +65,8 @@ class Predictor:
     scenario on the dense grid; if all pass, that motion satisfies the full problem's
     constraints, so it is also a local optimum of the full problem (its feasible set is a
     subset of the relaxed one's), and it is the answer. Otherwise the full problem is
-    solved from the relaxed problem's best ``RELAXED_OPTIMA`` optima, the named motions
-    (``start_from``) and the default start. The summary's
+    solved from the relaxed problem's best ``RELAXED_OPTIMA`` distinct optima (every start,
+    the named motions' too, went through the relaxed problem first). The summary's
     ``solver.feet_contact_rows`` says which: ``"relaxed"`` (inactive, verified),
     ``"imposed"`` or ``"none"`` (pinned feet).
 
@@ -135,23 +135,28 @@ class Predictor:
             rows = "relaxed"
             if not (best.success and checks and verdict(checks) is None):
                 # The contact rows matter. The relaxed starts have explored the problem's
-                # basins; the full problem starts from its best few optima (a contact
-                # that binds moves an optimum, it rarely changes its basin), from the
-                # named motions and from the default start (from all the seeded starts
-                # if no relaxed start succeeded).
+                # basins; the full problem starts once from each of its best few distinct
+                # optima (a contact that binds moves an optimum, it rarely changes its
+                # basin). Not again from the raw starts: on the aided-spring preset and 7
+                # subjects around it (mass ±20 %, stature ±7 %, either sex), the full
+                # solve from the relaxed optimum was always at the best objective found
+                # (to 1e-8), from the unaided motion as well, and from the default start 3
+                # times of 8 at a worse one (3 185 against 2 441).
                 rows = "imposed"
-                # once from each distinct optimum (the default compare's nine relaxed
-                # starts all found one, which was solved three times)
-                solved = [o.result for o in distinct_optima(results)]
-                more = [(f"the relaxed optimum {k + 1}", _motion(r))
-                        for k, r in enumerate(solved[:RELAXED_OPTIMA])]
+                solved = distinct_optima(results)
+                more = [(f"the relaxed optimum {k + 1} (reached from "
+                         f"{', '.join(_start_name(m) for m in o.members)})", _motion(o.result))
+                        for k, o in enumerate(solved[:RELAXED_OPTIMA])]
                 if sc.limits.capacity:
                     # A relaxed optimum beyond the person's strength is a poor start:
                     # measured on the unaided preset with capacity at strengths 1.0 and
                     # 0.8, 156-500 iterations from it against 20-24 from the default start.
-                    more = []
-                n_full = 1 if solved else n_starts
-                results = self._solve_all(sc, numbers, n_full, processes, [*more, *others])
+                    # So from the default start and the named motions.
+                    results = self._solve_all(sc, numbers, 1, processes, others)
+                elif more:
+                    results = self._solve_all(sc, numbers, 0, processes, more)
+                else:  # no relaxed start succeeded: every start again, on the full problem
+                    results = self._solve_all(sc, numbers, n_starts, processes, others)
                 best = _best(results)
         else:
             results = self._solve_all(sc, numbers, n_starts, processes, others)
@@ -251,10 +256,11 @@ class Predictor:
         others: list[tuple[str, dict[str, Any]]],
     ) -> list[SolveResult]:
         """The default start, ``n_starts − 1`` seeded ones, then each named motion, all
-        side by side in ``processes`` workers (:func:`~sitstand.optimize.solve_starts`)."""
+        side by side in ``processes`` workers (:func:`~sitstand.optimize.solve_starts`).
+        ``n_starts = 0``: the named motions alone."""
         compiled = self.compiled
         args = compiled.arguments(**numbers)
-        jobs: list[Start] = [(None, initial_x(compiled, None, args), None)]
+        jobs: list[Start] = [(None, initial_x(compiled, None, args), None)] if n_starts else []
         if n_starts > 1:
             seeded = random_starts(compiled, n_starts - 1, sc.seed, args=args)
             jobs += [(k, x0, None) for k, x0 in enumerate(seeded)]
@@ -323,6 +329,13 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
         "boundary": _boundary(sc),
         "duration": _duration(sc) if sc.duration_range_s else sc.duration_s,
     }
+
+
+def _start_name(result: SolveResult) -> str:
+    """Where a solve started, in words (as ``solver.log`` names it)."""
+    if result.extra.get("start"):
+        return str(result.extra["start"])
+    return "the default start" if result.seed is None else f"seeded start {result.seed}"
 
 
 def _motion(result: SolveResult) -> dict[str, Any]:
