@@ -8,6 +8,10 @@ the same machine (httpx, keep-alive), as the targets are stated:
   ``SITSTAND_BENCH_DESIGNER_CHANGES`` (default 50) changes, each a round trip: validation,
   the worker's warm re-solve (and the unaided twin's, for the aided scenario), the
   answer's JSON. Targets (issue 16): median ≤ 50 ms, p95 ≤ 100 ms for aided-spring.
+  Two sequences: a slider moved up and back around the default (the same ten designs
+  over and over: from the 11th on each was solved before, and the worker answers it with
+  the kept rise), and a walk of small random steps that never comes back to a design
+  (every change a warm solve). Each row says which.
 * 200 rapid changes on one page, all sent at once: how many were solved and how many
   superseded, the most jobs ever pending (target: one running and one waiting per
   page), and the server's and the worker's memory before and after (target: within
@@ -98,32 +102,70 @@ def _changes(request: dict[str, Any], n: int) -> list[dict[str, Any]]:
     return out
 
 
+def _walk(request: dict[str, Any], n: int, seed: int = 16) -> list[dict[str, Any]]:
+    """``n`` small random steps, each from the previous design (mass 0.5–3 %, stature
+    0.3–2 %, the knee's strength 0.015–0.09, and for aided-spring the stiffness 1–6 % and
+    the ground point 1.7–10 mm, in turn, either way): no design comes twice."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    r = json.loads(json.dumps(request))
+    out = []
+    for k in range(n):
+        step = rng.uniform(0.005, 0.03) * rng.choice([-1.0, 1.0])
+        kind = k % (5 if "device" in r else 3)
+        if kind == 0:
+            r["subject"]["mass_kg"] *= 1 + step
+        elif kind == 1:
+            r["subject"]["height_m"] *= 1 + 2 * step / 3
+        elif kind == 2:
+            r["strength"]["knee"] = min(max(r["strength"]["knee"] + 3 * step, 0.5), 1.5)
+        elif kind == 3:
+            r["device"]["stiffness_N_m"] *= 1 + 2 * step
+        else:
+            r["device"]["ground_x_m"] += step / 3
+        out.append(json.loads(json.dumps(r)))
+    return out
+
+
 def _round_trips(server: Server, name: str, n: int) -> list[tuple[str, float, str]]:
     import httpx
 
     request = {**server.bases[name].defaults(), "starts": 1}
-    headers = {"X-Sitstand-Token": TOKEN, "X-Sitstand-Session": f"bench-{name}"}
-    with httpx.Client(base_url=server.url, headers=headers, timeout=600) as client:
-        start = time.perf_counter()
-        first = client.post("/api/predict", json=request).json()
-        cold = time.perf_counter() - start
-        times, solves, valid = [], [], 0
-        for changed in _changes(request, n):
+    rows: list[tuple[str, float, str]] = []
+    sequences = (("up and back", _changes(request, n)), ("walk", _walk(request, n)))
+    for label, sequence in sequences:
+        headers = {"X-Sitstand-Token": TOKEN, "X-Sitstand-Session": f"bench-{name}"}
+        with httpx.Client(base_url=server.url, headers=headers, timeout=600) as client:
             start = time.perf_counter()
-            answer = client.post("/api/predict", json=changed).json()
-            times.append(time.perf_counter() - start)
-            solves.append(answer["solve"]["total_s"])
-            valid += int(bool(answer.get("valid")))
-    times.sort()
-    p95 = times[min(len(times) - 1, int(0.95 * len(times)))]
-    return [
-        (f"{name}: first request (build + cold solve; {first['status']})", cold, "s"),
-        (f"{name}: POST /api/predict warm change, median of {n}",
-         statistics.median(times) * 1e3, "ms"),
-        (f"{name}: POST /api/predict warm change, p95 of {n}", p95 * 1e3, "ms"),
-        (f"{name}: of which the worker's solves, median", statistics.median(solves) * 1e3, "ms"),
-        (f"{name}: changes answered valid", valid, f"of {n}"),
-    ]
+            first = client.post("/api/predict", json=request).json()
+            cold = time.perf_counter() - start
+            times, solves, valid, kept, methods = [], [], 0, 0, []
+            for changed in sequence:
+                start = time.perf_counter()
+                answer = client.post("/api/predict", json=changed).json()
+                times.append(time.perf_counter() - start)
+                solves.append(answer["solve"]["total_s"])
+                valid += int(bool(answer.get("valid")))
+                kept += int(answer["solve"]["method"] == "kept")
+                methods.append(answer["solve"].get("solver"))
+        times.sort()
+        p95 = times[min(len(times) - 1, int(0.95 * len(times)))]
+        if label == "up and back":
+            rows.append((f"{name}: first request (build + cold solve; {first['status']})",
+                         cold, "s"))
+        rows += [
+            (f"{name}, {label}: POST /api/predict change, median of {n}",
+             statistics.median(times) * 1e3, "ms"),
+            (f"{name}, {label}: POST /api/predict change, p95 of {n}", p95 * 1e3, "ms"),
+            (f"{name}, {label}: of which the worker's solves, median",
+             statistics.median(solves) * 1e3, "ms"),
+            (f"{name}, {label}: answered with a kept rise (solved before)", kept, f"of {n}"),
+            (f"{name}, {label}: solved by the SQP (a kept rise counts as its solver)",
+             methods.count("sqp"), f"of {n}"),
+            (f"{name}, {label}: changes answered valid", valid, f"of {n}"),
+        ]
+    return rows
 
 
 def _rapid(server: Server, n: int = 200) -> list[tuple[str, float, str]]:

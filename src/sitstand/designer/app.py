@@ -9,7 +9,8 @@ Routes:
 * ``GET /api/health`` — ``{"ok": true}``.
 * ``POST /api/predict`` — a request (:mod:`sitstand.designer.state`) in, the rise out
   (:func:`sitstand.designer.results.prediction_json`); ``X-Sitstand-Session`` names the
-  caller's session (its warm starts, its latest-wins slot; default ``api``).
+  caller's session (its worker, which keeps the warm starts, and its latest-wins slot;
+  default ``api``).
 * ``POST /api/export/toml`` — the request as a scenario file; ``POST /api/export/zip``
   — its results folder, as ``sitstand predict`` writes it, zipped.
 * ``WS /api/ws`` — the page's channel: ``{"seq": n, "request": {...}}`` in,

@@ -6,12 +6,15 @@ server's process, and it never imports OpenSim) a :class:`Solver` keeps
 * the built problems, by structure (:func:`sitstand.scenarios.model.structure_key`), the
   ``MAX_BUILDS`` used last: a slider that only moves a parameter (mass, stature, a
   joint's strength, the stiffness, the ground point, the duration) re-solves one build;
-* per page (session) and per role (the rise solved, and the unaided rise of the same
-  task beside it) the last *valid* prediction, to re-solve warm from
-  (:meth:`Predictor.resolve`). A page with none yet starts from another page's of the
-  same build, else from a cold :meth:`Predictor.predict`. A warm re-solve that fails
-  (the change was too large to track) is followed by one cold solve, whose answer is
-  reported either way.
+* per build the last ``MAX_KEPT`` *valid* predictions (of any page; the rise solved and
+  the unaided rise of the same task beside it alike). A design solved before is answered
+  with its kept prediction: the same page state shows the same rise, whichever way the
+  sliders came back to it. Any other design re-solves warm (:meth:`Predictor.resolve`)
+  from the kept prediction *nearest* to it (in the relative changes of the problem's
+  numbers, :func:`change`): a slider moved up and back starts from where it
+  was, a small change away, not from the other end, twice as far. With none kept yet, a
+  cold :meth:`Predictor.predict`. A warm re-solve that fails (the change was too large
+  to track) is followed by one cold solve, whose answer is reported either way.
 
 **In the server** a :class:`Pool` holds the workers. Each page is pinned to one worker
 (its warm starts live there) and has one *slot* per kind of job: a request arriving while
@@ -37,10 +40,15 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 MAX_BUILDS = 6
 """Built problems a worker keeps (a build of the six-bar holds tens of MB)."""
 MAX_SESSIONS = 64
-"""Pages whose last predictions a worker keeps (the oldest is forgotten first)."""
+"""Pages the server keeps pinned to their worker (the oldest is forgotten first)."""
+MAX_KEPT = 32
+"""Valid predictions a worker keeps per build, to answer again and to start from (the
+oldest is forgotten first; one of the six-bar is ~1 MB)."""
 JOB_TIMEOUT_S = 600.0
 """A job running longer is taken to be stuck: its worker is stopped and replaced."""
 SUPERSEDED = {"superseded": True}
@@ -49,13 +57,41 @@ SUPERSEDED = {"superseded": True}
 # --- the worker process -----------------------------------------------------------------
 
 
+def design_point(scenario: Any) -> np.ndarray:
+    """The numbers a slider changes within one build: the NLP's parameters (subject,
+    strength, fixed spring, feet; :func:`sitstand.scenarios.model.parameters_for`) and
+    the duration, s."""
+    from sitstand.scenarios.model import parameters_for
+
+    return np.append(parameters_for(scenario), scenario.duration_s)
+
+
+def change(a: np.ndarray, b: np.ndarray) -> float:
+    """How far apart two designs of one build are: the root sum of squares of the relative
+    differences of their :func:`design_point` entries (0 for the same; 1e-3 keeps
+    entries near zero, metres or radians, from counting as 100 % changes). A sum, not the
+    largest: the design that differs in fewer numbers is the nearer (the knee's strength
+    at 0.9 is nearer the default than a design with the strength at 1.0 and the stature
+    2 % up)."""
+    return float(np.linalg.norm((a - b) / (np.maximum(np.abs(a), np.abs(b)) + 1e-3)))
+
+
+@dataclass
+class Kept:
+    """A valid prediction kept by a worker: its design's text, numbers, and it."""
+
+    text: str
+    point: np.ndarray
+    prediction: Any
+
+
 @dataclass
 class Solver:
-    """A worker's builds and last predictions (see the module docstring)."""
+    """A worker's builds and kept predictions (see the module docstring)."""
 
     builds: OrderedDict[str, Any] = field(default_factory=OrderedDict)
-    last: OrderedDict[tuple[str, str], tuple[str, Any]] = field(default_factory=OrderedDict)
-    by_build: dict[str, Any] = field(default_factory=dict)
+    kept: dict[str, OrderedDict[str, Kept]] = field(default_factory=dict)
+    """build key -> the design's scenario text -> what was kept (oldest first)."""
 
     def predictor(self, scenario: Any) -> tuple[str, Any, float]:
         """(structure key, the scenario's built problem, build time s)."""
@@ -70,45 +106,57 @@ class Solver:
             self.builds[key] = prepare(scenario)
             while len(self.builds) > MAX_BUILDS:
                 old, _ = self.builds.popitem(last=False)
-                self.by_build.pop(old, None)
+                self.kept.pop(old, None)
         return key, self.builds[key], time.perf_counter() - start
 
-    def solve_one(self, session: str, role: str, scenario: Any,
-                  start_from: Any = None) -> tuple[Any, dict[str, Any]]:
-        """The prediction of ``scenario`` for ``session``'s ``role`` and how it was made."""
+    def solve_one(self, scenario: Any, start_from: Any = None) -> tuple[Any, dict[str, Any]]:
+        """The prediction of ``scenario`` and how it was made (module docstring)."""
         key, predictor, build_s = self.predictor(scenario)
-        kept = self.last.get((session, role))
-        previous = kept[1] if kept is not None and kept[0] == key else self.by_build.get(key)
+        kept = self.kept.setdefault(key, OrderedDict())
+        text = scenario.source_text
         start = time.perf_counter()
-        method = "cold"
-        if previous is not None:
-            prediction = predictor.resolve(scenario, previous)
-            method = "warm"
-            if not prediction.success:
-                cold = predictor.predict(scenario, processes=1, start_from=start_from)
-                method = "warm, then cold"
-                if cold.success or not prediction.best.success:
-                    prediction = cold
+        same = kept.get(text)
+        if same is not None:
+            kept.move_to_end(text)
+            prediction, method = same.prediction, "kept"
         else:
-            prediction = predictor.predict(scenario, processes=1, start_from=start_from)
-        if prediction.success:
-            self.last[(session, role)] = (key, prediction)
-            self.last.move_to_end((session, role))
-            while len(self.last) > 2 * MAX_SESSIONS:
-                self.last.popitem(last=False)
-            self.by_build[key] = prediction
+            point = design_point(scenario)
+            nearest = min(reversed(kept.values()), key=lambda k: change(k.point, point),
+                          default=None)  # the latest of equally near ones
+            if nearest is not None:
+                prediction = predictor.resolve(scenario, nearest.prediction)
+                method = "warm"
+                if not prediction.success:
+                    cold = predictor.predict(scenario, processes=1, start_from=start_from)
+                    method = "warm, then cold"
+                    if cold.success or not prediction.best.success:
+                        prediction = cold
+            else:
+                prediction = predictor.predict(scenario, processes=1, start_from=start_from)
+                method = "cold"
+            if prediction.success:
+                kept[text] = Kept(text, point, prediction)
+                while len(kept) > MAX_KEPT:
+                    kept.popitem(last=False)
         info = {"method": method, "build_s": build_s, "solve_s": time.perf_counter() - start,
                 "iterations": int(prediction.best.iterations),
                 "solver": prediction.best.extra.get("method")}
         return prediction, info
 
-    def solve(self, session: str, design: Any) -> tuple[Any, Any, dict[str, Any]]:
+    def find(self, scenario: Any) -> Any:
+        """The kept prediction of exactly this scenario (its text), or None."""
+        for kept in self.kept.values():
+            if scenario.source_text in kept:
+                return kept[scenario.source_text].prediction
+        return None
+
+    def solve(self, design: Any) -> tuple[Any, Any, dict[str, Any]]:
         """(prediction, unaided twin's prediction or None, info) of a validated design."""
         start = time.perf_counter()
         twin = None
         if design.twin is not None:
-            twin, _ = self.solve_one(session, "twin", design.twin)
-        prediction, info = self.solve_one(session, "main", design.scenario,
+            twin, _ = self.solve_one(design.twin)
+        prediction, info = self.solve_one(design.scenario,
                                           twin if twin is not None and twin.success else None)
         info["total_s"] = time.perf_counter() - start
         return prediction, twin, info
@@ -117,14 +165,12 @@ class Solver:
         if kind == "solve":
             from sitstand.designer.results import prediction_json
 
-            prediction, twin, info = self.solve(session, design)
+            prediction, twin, info = self.solve(design)
             return prediction_json(prediction, twin, design.goal, info)
         if kind == "zip":
-            kept = self.last.get((session, "main"))
-            if kept is not None and kept[1].scenario.source_text == design.scenario.source_text:
-                prediction = kept[1]  # the rise on the page, as it is
-            else:
-                prediction, _, _ = self.solve(session, design)
+            prediction = self.find(design.scenario)  # the rise on the page, as it is
+            if prediction is None:
+                prediction, _, _ = self.solve(design)
             return results_zip(prediction)
         raise ValueError(f"unknown job kind {kind!r}")
 
