@@ -67,3 +67,24 @@ def test_custom_flags_switch_tiers_off(tmp_path, monkeypatch) -> None:
     jit.compile_functions([_function()], "tiers")
     assert len(list(tmp_path.glob("*.so"))) == 1
     assert not list(tmp_path.glob("*.pending"))
+
+
+def test_a_very_large_source_runs_in_the_virtual_machine_until_optimised(
+        tmp_path, monkeypatch) -> None:
+    if jit.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
+    monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
+    monkeypatch.setattr(jit, "TIERED_BYTES", 0)
+    monkeypatch.setattr(jit, "INTERPRETED_BYTES", 0)  # every source counts as very large
+    f = _function()
+    x = np.linspace(-1.0, 1.3, 6)
+
+    (first,) = jit.compile_functions([f], "tiers")
+    assert first is f  # CasADi's own evaluation, nothing compiled at -O0
+    libraries = _wait_for("*.so", tmp_path)
+    assert len(libraries) == 1, "the optimised library was not compiled in the background"
+    (second,) = jit.compile_functions([f], "tiers")
+    assert second is not f and second.name() == f.name()
+    for a, b in zip(first(x), second(x)):
+        assert np.array_equal(np.asarray(a), np.asarray(b))  # same numbers, bit for bit

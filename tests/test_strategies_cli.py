@@ -68,9 +68,10 @@ def test_strategies_writes_the_table(tmp_path: Path) -> None:
 
 def test_the_command_knows_every_strategy() -> None:
     from sitstand.cli.strategies import STRATEGY_NAMES
-    from sitstand.scenarios.strategies import STRATEGIES
+    from sitstand.scenarios.strategies import SOLVE_ORDER, STRATEGIES
 
     assert STRATEGY_NAMES == tuple(STRATEGIES)
+    assert sorted(SOLVE_ORDER) == sorted(STRATEGIES)  # each solved, once
 
 
 def test_strategies_refuses_a_foreign_folder_and_bad_input(tmp_path: Path) -> None:

@@ -21,6 +21,16 @@ compiled by a low-priority background process into the cache, where the next bui
 finds it. The tiers compute the same operations in the same order (no fast-math, no
 fused multiply-adds), so the numbers are the same; only the speed differs.
 ``$SITSTAND_CFLAGS`` (one set of flags for all) switches tiers off.
+
+Above :data:`INTERPRETED_BYTES` even ``-O0`` costs more than it saves on a first build:
+the five-link models' span Hessians (2 MB of C) took 2.7 s at ``-O0``; CasADi's virtual
+machine evaluates one in 75 ms an IPOPT iteration (15 spans), so compiling pays after
+~45 iterations, and the armrests' and the grab bar's solves take 16–17. Such a function
+is used as it is (the virtual machine: the same operations in the same order, the same
+numbers bit for bit, measured on the five-link and six-bar Hessians) until its optimised
+library is in the cache. The six-bar's (1.2 MB; ~110 iterations a prediction, 2.6 ms
+against 0.24 a span) stays below the threshold: interpreted, its prediction took 7.3 s
+against 3.7 s compiled at ``-O0``.
 """
 
 from __future__ import annotations
@@ -47,6 +57,9 @@ stay those of the other tiers. The library's name includes the CPU (see :func:`_
 REQUIRED = ("-fPIC", "-shared", "-w")
 TIERED_BYTES = 400_000
 """C sources larger than this are compiled at :data:`FAST_FLAGS` first (see above)."""
+INTERPRETED_BYTES = 1_500_000
+"""C sources larger than this are not compiled at :data:`FAST_FLAGS`: the function runs
+in CasADi's virtual machine until the optimised library is cached (see above)."""
 STALE_S = 600.0
 """A background compilation still pending after this long is taken as dead, s."""
 
@@ -150,7 +163,7 @@ def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Functi
     fast = (*FAST_FLAGS, *REQUIRED)
     optimised = (*OPTIMISED_FLAGS, *REQUIRED)
     directory = cache_dir()
-    libraries: list[Path] = []
+    libraries: list[Path | None] = []  # None: this function as it is (the VM)
     jobs: list[tuple[subprocess.Popen[bytes], Path, Path]] = []
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
         for f in functions:
@@ -163,6 +176,9 @@ def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Functi
                     _compile_later(cc, optimised, source, library)
                     library = _library(directory, stem, f.name(), source, fast)
                     this = fast
+                    if len(source) > INTERPRETED_BYTES and not library.exists():
+                        libraries.append(None)
+                        continue
             libraries.append(library)
             if library.exists():
                 continue
@@ -176,4 +192,5 @@ def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Functi
             if process.returncode != 0:
                 raise RuntimeError(f"C compilation failed: {err.decode()[:500]}")
             os.replace(out, library)
-    return [ca.external(f.name(), str(lib)) for f, lib in zip(functions, libraries)]
+    return [f if lib is None else ca.external(f.name(), str(lib))
+            for f, lib in zip(functions, libraries)]

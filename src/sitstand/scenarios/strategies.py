@@ -50,6 +50,10 @@ from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, check_scenario, 
 STRATEGIES = {"armrests": "armrests", "grab-bar": "grab-bar", "knee-assist": "knee-assist",
               "helper": "helper", "device": "aided-spring"}
 """Strategy name -> its preset."""
+SOLVE_ORDER = ("device", "armrests", "grab-bar", "helper", "knee-assist")
+"""The strategies by their cost, the longest first: measured build and solve, warm / with
+an empty compiled-C cache, 2.0 / 7.2 s (the device: two problems), 0.8 / 3.5 s
+(armrests), 0.7 / 4.4 s (grab bar), 0.2 / 1.2 s (helper), 0.25 / 0.7 s (knee assist)."""
 
 TABLE_KEYS = ("strategy", "status", "knee_peak_reduction_pct", "hip_peak_reduction_pct",
               "ankle_peak_reduction_pct", "effort_reduction_pct", "arm_load_body_weight_share",
@@ -125,10 +129,9 @@ def solve_strategies(
     # starts one after the other): independent problems, so the same answers as one
     # after the other here (run_jobs falls back to that where it cannot fork).
     say(f"{', '.join(scenarios)}: solving")
-    # The longest first, so the others fill the second core meanwhile: the device
-    # (two problems, several starts) took 3.5 s warm against 0.4-0.9 s for each other
-    # strategy; started last it ended 5.8 s after the first one began.
-    order = sorted(scenarios, key=lambda name: scenarios[name].device is None)
+    # The longest first, so that the others fill the second core meanwhile and no core
+    # idles at the end (SOLVE_ORDER).
+    order = sorted(scenarios, key=SOLVE_ORDER.index)
     solved = run_jobs([partial(_strategy, name, scenarios[name], unaided.prediction)
                        for name in order])
     by_name = dict(zip(order, solved, strict=True))
