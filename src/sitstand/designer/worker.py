@@ -48,7 +48,8 @@ MAX_SESSIONS = 64
 """Pages the server keeps pinned to their worker (the oldest is forgotten first)."""
 MAX_KEPT = 32
 """Valid predictions a worker keeps per build, to answer again and to start from (the
-oldest is forgotten first; one of the six-bar is ~1 MB)."""
+oldest is forgotten first; an aided-spring prediction pickles to 0.19 MB, so at most
+~6 MB a build)."""
 JOB_TIMEOUT_S = 600.0
 """A job running longer is taken to be stuck: its worker is stopped and replaced."""
 SUPERSEDED = {"superseded": True}
