@@ -152,7 +152,8 @@ class Predictor:
                     # measured on the unaided preset with capacity at strengths 1.0 and
                     # 0.8, 156-500 iterations from it against 20-24 from the default start.
                     # So from the default start and the named motions.
-                    results = self._solve_all(sc, numbers, 1, processes, others)
+                    results = self._solve_all(sc, numbers, 1 if solved else n_starts,
+                                              processes, others)
                 elif more:
                     results = self._solve_all(sc, numbers, 0, processes, more)
                 else:  # no relaxed start succeeded: every start again, on the full problem
