@@ -69,22 +69,51 @@ def test_custom_flags_switch_tiers_off(tmp_path, monkeypatch) -> None:
     assert not list(tmp_path.glob("*.pending"))
 
 
-def test_a_very_large_source_runs_in_the_virtual_machine_until_optimised(
+def test_a_source_above_its_limit_runs_in_the_virtual_machine_until_optimised(
         tmp_path, monkeypatch) -> None:
     if jit.compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
     monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
-    monkeypatch.setattr(jit, "TIERED_BYTES", 0)
-    monkeypatch.setattr(jit, "INTERPRETED_BYTES", 0)  # every source counts as very large
-    f = _function()
+    z = ca.SX.sym("z")
+    f, other = _function(), ca.Function("small_probe", [z], [2.0 * z])
     x = np.linspace(-1.0, 1.3, 6)
 
-    (first,) = jit.compile_functions([f], "tiers")
+    (first, small), awaited = jit.compile_tracked([f, other], "tiers", [0, None])
     assert first is f  # CasADi's own evaluation, nothing compiled at -O0
+    assert small is not other  # no limit: compiled as always
+    assert len(awaited) == 1 and not awaited[0].exists()
     libraries = _wait_for("*.so", tmp_path)
-    assert len(libraries) == 1, "the optimised library was not compiled in the background"
-    (second,) = jit.compile_functions([f], "tiers")
-    assert second is not f and second.name() == f.name()
+    assert awaited[0].exists(), "the optimised library was not compiled in the background"
+    assert len(libraries) == 2
+    (second,), again = jit.compile_tracked([f], "tiers", [0])
+    assert second is not f and second.name() == f.name() and again == ()
     for a, b in zip(first(x), second(x)):
         assert np.array_equal(np.asarray(a), np.asarray(b))  # same numbers, bit for bit
+
+
+def test_a_predictor_rebuilds_once_the_optimised_libraries_are_there(tmp_path, monkeypatch):
+    """A build with an empty cache that interpreted a function is replaced by the
+    compiled one once the background compiler is done: same answers, bit for bit."""
+    if jit.compiler() is None:
+        pytest.skip("no C compiler")
+    from sitstand.optimize import nlp
+    from sitstand.scenarios.predict import prepare
+    from sitstand.scenarios.scenario import load_preset
+
+    monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
+    monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
+    monkeypatch.setattr(nlp, "INTERPRET_HESSIAN_BYTES", 0)  # the unaided one too
+    predictor = prepare(load_preset("unaided"))
+    solver = predictor.relaxed
+    assert solver is not None
+    first = solver.compiled
+    assert first.awaited_libraries and not first.upgradable()
+    before = predictor.predict(starts=1)
+    _wait_for("*.so", tmp_path)
+    assert first.upgradable()
+    second = solver.compiled
+    assert second is not first and not second.awaited_libraries
+    after = predictor.predict(starts=1)
+    assert after.best.objective == before.best.objective
+    assert np.array_equal(after.best.x, before.best.x)

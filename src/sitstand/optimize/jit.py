@@ -22,15 +22,17 @@ finds it. The tiers compute the same operations in the same order (no fast-math,
 fused multiply-adds), so the numbers are the same; only the speed differs.
 ``$SITSTAND_CFLAGS`` (one set of flags for all) switches tiers off.
 
-Above :data:`INTERPRETED_BYTES` even ``-O0`` costs more than it saves on a first build:
-the five-link models' span Hessians (2 MB of C) took 2.7 s at ``-O0``; CasADi's virtual
-machine evaluates one in 75 ms an IPOPT iteration (15 spans), so compiling pays after
-~45 iterations, and the armrests' and the grab bar's solves take 16–17. Such a function
-is used as it is (the virtual machine: the same operations in the same order, the same
-numbers bit for bit, measured on the five-link and six-bar Hessians) until its optimised
-library is in the cache. The six-bar's (1.2 MB; ~110 iterations a prediction, 2.6 ms
-against 0.24 a span) stays below the threshold: interpreted, its prediction took 7.3 s
-against 3.7 s compiled at ``-O0``.
+A function may also be *interpreted* on a first build: the caller gives, per function, a
+source size above which compiling it costs more than it saves (``interpret_above``, from
+how often the function is called). Such a function is used as it is, in CasADi's virtual
+machine (the same operations in the same order: the same numbers bit for bit, measured
+on the five-link and six-bar problems' Jacobians and Hessians, and tested), until its
+optimised library is in the cache; the background compiler makes it as above. The NLP's
+thresholds and their measurements: ``INTERPRET_JACOBIAN_BYTES`` and
+``INTERPRET_HESSIAN_BYTES`` in :mod:`sitstand.optimize.nlp`. A build that used ``-O0`` or
+the virtual machine is rebuilt by its owner once the optimised libraries exist
+(:func:`compile_tracked`, ``CompiledProblem.upgradable``), so a long session (a sweep's
+worker, the designer) does not keep the slow tier.
 """
 
 from __future__ import annotations
@@ -57,9 +59,6 @@ stay those of the other tiers. The library's name includes the CPU (see :func:`_
 REQUIRED = ("-fPIC", "-shared", "-w")
 TIERED_BYTES = 400_000
 """C sources larger than this are compiled at :data:`FAST_FLAGS` first (see above)."""
-INTERPRETED_BYTES = 1_500_000
-"""C sources larger than this are not compiled at :data:`FAST_FLAGS`: the function runs
-in CasADi's virtual machine until the optimised library is cached (see above)."""
 STALE_S = 600.0
 """A background compilation still pending after this long is taken as dead, s."""
 
@@ -140,43 +139,71 @@ def _source(function: ca.Function, tmp: str) -> bytes:
     return Path(tmp, f"{function.name()}.c").read_bytes()
 
 
-def compile_functions(functions: list[ca.Function], stem: str = "sitstand") -> list[ca.Function]:
+def compile_functions(
+    functions: list[ca.Function], stem: str = "sitstand",
+    interpret_above: list[int | None] | None = None,
+) -> list[ca.Function]:
     """The same functions, compiled to C (through the cache); unchanged if no compiler.
 
+    Args:
+        interpret_above: per function, a C source size (bytes) above which a build that
+            does not find the function's optimised library uses the function as it is
+            (CasADi's virtual machine) while the background compiler makes the library
+            (module docstring); None: always compiled.
+
     Returns:
-        one ``casadi.external`` per input function, same names and signatures.
+        one ``casadi.external`` per input function, same names and signatures (or the
+        function itself where interpreted).
     """
+    return compile_tracked(functions, stem, interpret_above)[0]
+
+
+def compile_tracked(
+    functions: list[ca.Function], stem: str = "sitstand",
+    interpret_above: list[int | None] | None = None,
+) -> tuple[list[ca.Function], tuple[Path, ...]]:
+    """:func:`compile_functions`, and the optimised libraries this build did not find
+    (it used ``-O0`` or the virtual machine instead; the background compiler is making
+    them): once they all exist, a new build of the same functions is faster, with the
+    same numbers. Empty when every library was there (or without a compiler)."""
     cc = compiler()
     if cc is None:
-        return functions
+        return functions, ()
+    limits = interpret_above or [None] * len(functions)
+    if len(limits) != len(functions):
+        raise ValueError("interpret_above: one entry per function")
     try:
-        return _compile(functions, stem, cc)
+        return _compile(functions, stem, cc, limits)
     except (OSError, RuntimeError) as error:  # no writable cache, a compiler failure
         warnings.warn(f"JIT compilation skipped ({error}); using CasADi's virtual machine",
                       RuntimeWarning, stacklevel=2)
-        return functions
+        return functions, ()
 
 
-def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Function]:
+def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int | None]
+             ) -> tuple[list[ca.Function], tuple[Path, ...]]:
     used = flags()
     tiered = "SITSTAND_CFLAGS" not in os.environ
     fast = (*FAST_FLAGS, *REQUIRED)
     optimised = (*OPTIMISED_FLAGS, *REQUIRED)
     directory = cache_dir()
     libraries: list[Path | None] = []  # None: this function as it is (the VM)
+    awaited: list[Path] = []  # the optimised libraries the background compiler makes
     jobs: list[tuple[subprocess.Popen[bytes], Path, Path]] = []
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
-        for f in functions:
+        for f, limit in zip(functions, limits, strict=True):
             source = _source(f, tmp)
             library = _library(directory, stem, f.name(), source, used)
             this = used
-            if tiered and len(source) > TIERED_BYTES:
+            interpreted = limit is not None and len(source) > limit
+            if tiered and (len(source) > TIERED_BYTES or interpreted):
                 library = _library(directory, stem, f.name(), source, optimised)
                 if not library.exists():
                     _compile_later(cc, optimised, source, library)
+                    awaited.append(library)
                     library = _library(directory, stem, f.name(), source, fast)
                     this = fast
-                    if len(source) > INTERPRETED_BYTES and not library.exists():
+                    if interpreted and not library.exists():
                         libraries.append(None)
                         continue
             libraries.append(library)
@@ -192,5 +219,5 @@ def _compile(functions: list[ca.Function], stem: str, cc: str) -> list[ca.Functi
             if process.returncode != 0:
                 raise RuntimeError(f"C compilation failed: {err.decode()[:500]}")
             os.replace(out, library)
-    return [f if lib is None else ca.external(f.name(), str(lib))
-            for f, lib in zip(functions, libraries)]
+    return ([f if lib is None else ca.external(f.name(), str(lib))
+             for f, lib in zip(functions, libraries)], tuple(awaited))

@@ -41,7 +41,7 @@ import numpy as np
 
 from sitstand.errors import InputError
 from sitstand.optimize.criteria import Criterion
-from sitstand.optimize.jit import compile_functions
+from sitstand.optimize.jit import compile_tracked
 from sitstand.optimize.problem import Problem, constraint_samples, fixed_mask, sample_points
 from sitstand.optimize.signals import SampleSignals, check_signals_function
 from sitstand.optimize.structured import (
@@ -57,6 +57,20 @@ JIT_OPTIONS: dict[str, Any] = {
     "compiler": "shell",
     "jit_options": {"flags": ["-O1"], "verbose": False},
 }
+
+INTERPRET_JACOBIAN_BYTES = 250_000
+"""A first build (its optimised library not yet cached) runs the mapped per-sample
+Jacobian interpreted when its C source is larger than this (:mod:`sitstand.optimize.jit`).
+It is called once an iteration: the six-bar's full problem's (286 kB) took 1.34 s to
+compile at ``-Og`` and costs 3.6 ms interpreted against 0.6 ms compiled, so compiling
+pays after ~450 iterations; the five-link models' (410 kB) 0.54 s at ``-O0`` against
+6.2 / 0.7 ms, after ~100, and their solves take 16–17."""
+INTERPRET_HESSIAN_BYTES = 1_500_000
+"""The same for the span Hessian, called once per spline span an iteration (15 calls):
+the five-link models' (2 MB) took 2.7 s at ``-O0`` and cost 75 ms an iteration
+interpreted (compiling pays after ~45 iterations; their solves take 16–17); the
+six-bar's (1.1–1.2 MB; ~110 iterations a prediction) stays compiled: interpreted, its
+prediction took 7.3 s against 3.7 s at ``-O0``."""
 
 DEFAULT_IPOPT: dict[str, Any] = {
     "print_level": 0,
@@ -265,10 +279,20 @@ class CompiledProblem:
     derivative_options: dict[str, Any] = field(default_factory=dict, repr=False)
     baked: np.ndarray = field(default_factory=lambda: np.zeros(0))
     _probes: dict[int, ca.Function] = field(default_factory=dict, repr=False)
+    awaited_libraries: tuple[Any, ...] = ()
+    """Optimised C libraries the build did not find (:func:`~sitstand.optimize.jit.
+    compile_tracked`): see :meth:`upgradable`."""
     _bases: dict[Any, np.ndarray] = field(default_factory=dict, repr=False)
     _warm_solver: Any = field(default=None, repr=False)
     _evaluators: Any = field(default=None, repr=False)
     _default_arguments: dict[str, Any] | None = field(default=None, repr=False)
+
+    def upgradable(self) -> bool:
+        """True once every optimised library this build waited for exists: a new
+        :func:`build` is then faster (a build with an empty cache ran some functions at
+        ``-O0`` or interpreted), with the same numbers bit for bit."""
+        return bool(self.awaited_libraries) and all(
+            path.exists() for path in self.awaited_libraries)
 
     # --- sizes ---------------------------------------------------------------------------
     @property
@@ -632,7 +656,7 @@ def build(
     nlp = _control_points(spline, x_layout, p_layout, sym)
     f_global = _objective_outside_samples(criteria, model.peak_criteria, nlp, spline, sym)
     rows = _constraint_rows(problem, model, spline, nlp, len(s_pts), sym)
-    nlp_function, derivative_options, probes = _derivatives(
+    nlp_function, derivative_options, probes, awaited = _derivatives(
         problem, model, spline, nlp, rows, f_global, s_pts, w_pts, mode, jit
     )
     ipopt = {**DEFAULT_IPOPT, **(ipopt_options or {})}
@@ -649,7 +673,7 @@ def build(
         criteria=criteria, build_time_s=0.0, ipopt_options=ipopt, expand=mode == "expand",
         jit=jit, fixed=model.fixed, baked=model.baked, mode=mode,
         derivative_options=derivative_options, _probes=probes,
-        design_scale=model.design_scale,
+        design_scale=model.design_scale, awaited_libraries=awaited,
     )
     compiled.build_time_s = time.perf_counter() - t_start
     return compiled
@@ -957,9 +981,11 @@ def _derivatives(
     w_pts: np.ndarray,
     mode: str,
     jit: bool,
-) -> tuple[ca.Function, dict[str, Any], dict[int, ca.Function]]:
-    """The NLP function ``(x, p) -> (f, g)``, IPOPT's derivative options and the probes
-    over the sample counts ``evaluate`` uses (compiled ones; else built on first use).
+) -> tuple[ca.Function, dict[str, Any], dict[int, ca.Function], tuple[Any, ...]]:
+    """The NLP function ``(x, p) -> (f, g)``, IPOPT's derivative options, the probes
+    over the sample counts ``evaluate`` uses (compiled ones; else built on first use) and
+    the optimised libraries the build waited for (:func:`~sitstand.optimize.jit.
+    compile_tracked`).
 
     Structured mode assembles the exact derivatives from the per-sample ones
     (:mod:`sitstand.optimize.structured`); the other modes map the per-sample model over
@@ -983,16 +1009,20 @@ def _derivatives(
         if model.integrand_names:
             f = f + T * ca.dot(ca.DM(list(model.weights)), ca.mtimes(Lm, ca.DM(w_pts)))
         g = ca.vertcat(rows.head, ca.vec(Gm[:, rows.chosen.tolist()]), ca.vec(Em), rows.tail)
-        return ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"]), {}, {}
+        return ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"]), {}, {}, ()
     local = local_sample_functions(model.function, spline, s_pts, n_y, model.n_p, free_T,
                                    np.asarray(model.weights, dtype=float))
     asm = assembly(local, spline, free_T, n_y)
     per_sample = map_samples(local, asm)
     counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1)))
     probes: dict[int, ca.Function] = {}
+    awaited: tuple[Any, ...] = ()
     if jit:  # the loops over the samples as C (cached on disk); the glue stays MX
         maps = [_mapped_probe(model.probe, k) for k in counts]
-        compiled_fns = compile_functions([*per_sample, *maps], "sitstand_nlp")
+        interpret = [None, INTERPRET_JACOBIAN_BYTES, None, INTERPRET_HESSIAN_BYTES,
+                     *([None] * len(maps))]
+        compiled_fns, awaited = compile_tracked([*per_sample, *maps], "sitstand_nlp",
+                                                interpret)
         per_sample = compiled_fns[: len(per_sample)]
         probes = dict(zip(counts, compiled_fns[len(per_sample) :]))
     xi = ca.vertcat(ca.vec(C), T if free_T else ca.MX(0, 1), y)
@@ -1000,7 +1030,8 @@ def _derivatives(
         local, per_sample, asm, X, P, xi, model.n_p, T if not free_T else ca.MX(1.0), s_pts,
         w_pts, r, e, f_global, rows.head, rows.tail, rows.chosen,
     )
-    return nlp_function, {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_l}, probes
+    return (nlp_function, {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_l}, probes,
+            awaited)
 
 
 def _concatenated(parts: list[Any], dtype: Any = float) -> np.ndarray:

@@ -92,8 +92,10 @@ class Predictor:
 
     @property
     def compiled(self) -> CompiledProblem:
-        """The full problem, every constraint (built on first use)."""
-        if self._compiled is None:
+        """The full problem, every constraint (built on first use, and again once the
+        optimised libraries a build with an empty compiled-C cache waited for are there:
+        the same numbers, faster; :meth:`CompiledProblem.upgradable`)."""
+        if self._compiled is None or self._compiled.upgradable():
             start = time.perf_counter()
             self._compiled = build(self.problem, jit=self.jit, ipopt_options=self.ipopt_options)
             self.build_time_s += time.perf_counter() - start
