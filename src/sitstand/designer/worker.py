@@ -162,7 +162,7 @@ class Solver:
         info["total_s"] = time.perf_counter() - start
         return prediction, twin, info
 
-    def handle(self, session: str, kind: str, design: Any) -> Any:
+    def handle(self, kind: str, design: Any) -> Any:
         if kind == "solve":
             from sitstand.designer.results import prediction_json
 
@@ -213,9 +213,9 @@ def serve(conn: Connection) -> None:
             return
         if message is None:
             return
-        job_id, session, kind, design = message
+        job_id, _session, kind, design = message  # the session pins a page to a worker
         try:
-            result = solver.handle(session, kind, design)
+            result = solver.handle(kind, design)
             if isinstance(result, dict):  # encoded here, so that the server never does
                 result = json.dumps(result, allow_nan=False).encode()
             reply = (job_id, True, result)

@@ -34,6 +34,7 @@ from __future__ import annotations
 import enum
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -66,7 +67,7 @@ compile at ``-Og`` and costs 3.6 ms interpreted against 0.6 ms compiled, so comp
 pays after ~450 iterations; the five-link models' (410 kB) 0.54 s at ``-O0`` against
 6.2 / 0.7 ms, after ~100, and their solves take 16–17."""
 INTERPRET_HESSIAN_BYTES = 1_500_000
-"""The same for the span Hessian, called once per spline span an iteration (15 calls):
+"""The same for the span Hessian, called once per spline span an iteration (16 calls):
 the five-link models' (2 MB) took 2.7 s at ``-O0`` and cost 75 ms an iteration
 interpreted (compiling pays after ~45 iterations; their solves take 16–17); the
 six-bar's (1.1–1.2 MB; ~110 iterations a prediction) stays compiled: interpreted, its
@@ -279,7 +280,7 @@ class CompiledProblem:
     derivative_options: dict[str, Any] = field(default_factory=dict, repr=False)
     baked: np.ndarray = field(default_factory=lambda: np.zeros(0))
     _probes: dict[int, ca.Function] = field(default_factory=dict, repr=False)
-    awaited_libraries: tuple[Any, ...] = ()
+    awaited_libraries: tuple[Path, ...] = ()
     """Optimised C libraries the build did not find (:func:`~sitstand.optimize.jit.
     compile_tracked`): see :meth:`upgradable`."""
     _bases: dict[Any, np.ndarray] = field(default_factory=dict, repr=False)
@@ -1016,7 +1017,7 @@ def _derivatives(
     per_sample = map_samples(local, asm)
     counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1)))
     probes: dict[int, ca.Function] = {}
-    awaited: tuple[Any, ...] = ()
+    awaited: tuple[Path, ...] = ()
     if jit:  # the loops over the samples as C (cached on disk); the glue stays MX
         maps = [_mapped_probe(model.probe, k) for k in counts]
         interpret = [None, INTERPRET_JACOBIAN_BYTES, None, INTERPRET_HESSIAN_BYTES,

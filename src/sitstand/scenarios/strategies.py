@@ -150,16 +150,12 @@ def _strategy(name: str, sc: Scenario, unaided: Prediction) -> StrategyRun:
     return StrategyRun(name, prepare(sc).predict(start_from=start_from))
 
 
-def body_weight_N(subject: Subject) -> float:
-    return three_link_body(subject).weight_N
-
-
 def loads(run: StrategyRun) -> dict[str, Any]:
     """The load a strategy puts elsewhere, on the dense reported grid (201 samples):
     peak force (N and share of body weight) or exoskeleton torque (N·m), and its design."""
     p = run.prediction
     sc = p.scenario
-    weight = body_weight_N(sc.subject)
+    weight = three_link_body(sc.subject).weight_N
     out: dict[str, Any] = {"design": dict(p.summary.get("design", {}))}
     if sc.device is not None:
         force = float(np.max(p.trajectory["tip_grf_y_N"]))
@@ -254,7 +250,7 @@ def details(unaided: StrategyRun, runs: list[StrategyRun]) -> dict[str, Any]:
                     "sex": sc.subject.sex, "age_years": sc.subject.age_years,
                     "strength": {j: sc.subject.strength_factor(j) for j in HUMAN_JOINTS}},
         "duration_s": sc.duration_s,
-        "body_weight_N": body_weight_N(sc.subject),
+        "body_weight_N": three_link_body(sc.subject).weight_N,
         "unaided": one(unaided),
         "strategies": [one(r) for r in runs],
     }
