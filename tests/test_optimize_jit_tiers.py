@@ -117,3 +117,22 @@ def test_a_predictor_rebuilds_once_the_optimised_libraries_are_there(tmp_path, m
     after = predictor.predict(starts=1)
     assert after.best.objective == before.best.objective
     assert np.array_equal(after.best.x, before.best.x)
+
+
+def test_the_relaxed_and_full_problems_share_their_compiled_functions(tmp_path, monkeypatch):
+    """The relaxed problem leaves the feet's rows out of g but computes them, so the full
+    problem's first build compiles one library more: its constraint Jacobian."""
+    if jit.compiler() is None:
+        pytest.skip("no C compiler")
+    from sitstand.scenarios.predict import prepare
+    from sitstand.scenarios.scenario import load_preset
+
+    monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
+    monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
+    predictor = prepare(load_preset("unaided"))  # builds the relaxed problem
+    relaxed = {p.name for p in tmp_path.glob("*.so")}
+    predictor.compiled  # noqa: B018 - the full problem
+    added = {p.name for p in tmp_path.glob("*.so")} - relaxed
+    assert len(added) == 1 and next(iter(added)).startswith("sitstand_nlp_sample_jacobian")
+    assert predictor.relaxed is not None
+    assert predictor.relaxed.problem.left_out and predictor.relaxed.model is predictor.model

@@ -12,6 +12,7 @@ from scipy.interpolate import BSpline
 
 from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.dynamics.compiled import InverseDynamics
+from sitstand.errors import InputError
 from sitstand.optimize import constraints as K
 from sitstand.optimize.criteria import criterion
 from sitstand.optimize.multistart import multistart
@@ -204,7 +205,14 @@ def strided_problem() -> Problem:
     return replace(rich_problem(), constraint_stride=3)
 
 
-@pytest.mark.parametrize("make", [rich_problem, fixed_constrained_problem, strided_problem])
+def left_out_problem() -> Problem:
+    """The strided problem without its vertical-force row (still computed, not imposed)."""
+    problem = strided_problem()
+    return replace(problem, left_out=(problem.signal_constraints()[0].label,))
+
+
+@pytest.mark.parametrize("make", [rich_problem, fixed_constrained_problem, strided_problem,
+                                  left_out_problem])
 def test_structured_derivatives_equal_casadis_own(make) -> None:
     problem = make()
     structured, expanded = build(problem, mode="structured"), build(problem, mode="expand")
@@ -340,3 +348,44 @@ def test_strided_constraints_still_hold_densely() -> None:
     assert strided.success, strided.message
     assert strided.violation_dense <= 1e-6
     assert strided.objective == pytest.approx(every.objective, rel=1e-3)
+
+
+@pytest.mark.parametrize("make", [rich_problem, fixed_constrained_problem])
+def test_a_left_out_constraint_is_as_if_it_were_not_there(make) -> None:
+    """Leaving a constraint out (``Problem.left_out``) gives the NLP of the problem
+    without it: the same g and derivatives at any point, and the same optimum."""
+    problem = make()
+    dropped = problem.signal_constraints()[0].label
+    without = replace(problem, constraints=[c for c in problem.signal_constraints()
+                                            if c.label != dropped])
+    left, plain = build(replace(problem, left_out=(dropped,))), build(without)
+    assert left.rows.labels.count(dropped) == 1  # named, never imposed
+    assert not np.any(left.rows.label == left.rows.labels.index(dropped))
+    args = plain.arguments()
+    assert left.arguments()["lbg"].size == args["lbg"].size
+    rng = np.random.default_rng(5)
+    z = [40.0] if plain.n_z else None
+    x = np.clip(plain.encode(plain.spline.initial_guess(args["bc"], 2.0), 2.3, z, [200.0]),
+                args["lbx"], args["ubx"]) + 0.02 * rng.standard_normal(plain.nx)
+    P = args["p"]
+    lam = rng.standard_normal(args["lbg"].size)
+    for name in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
+        inputs = [x, P] if name != "nlp_hess_l" else [x, P, 0.7, lam]
+        out_a = left.solver.get_function(name)(*inputs)
+        out_b = plain.solver.get_function(name)(*inputs)
+        out_a = out_a if isinstance(out_a, (list, tuple)) else [out_a]
+        out_b = out_b if isinstance(out_b, (list, tuple)) else [out_b]
+        for u, v in zip(out_a, out_b):
+            u, v = np.asarray(ca.densify(u)), np.asarray(ca.densify(v))
+            assert np.abs(u - v).max() <= 1e-11 * max(1.0, np.abs(v).max()), name
+    a, b = left.solve(), plain.solve()
+    assert a.success and b.success
+    assert a.objective == pytest.approx(b.objective, rel=1e-9)
+    assert np.allclose(a.x, b.x, rtol=1e-6, atol=1e-6)
+    assert left.evaluate(a.x, P)["G"].shape == plain.evaluate(b.x, P)["G"].shape
+
+
+def test_left_out_names_a_constraint() -> None:
+    problem = replace(rich_problem(), left_out=("no such row",))
+    with pytest.raises(InputError, match="left_out: no signal constraint is labelled"):
+        build(problem)

@@ -283,6 +283,9 @@ class CompiledProblem:
     awaited_libraries: tuple[Path, ...] = ()
     """Optimised C libraries the build did not find (:func:`~sitstand.optimize.jit.
     compile_tracked`): see :meth:`upgradable`."""
+    imposed: np.ndarray | None = None
+    """(r,) the rows of the per-sample model's G that g imposes (None: all); the others
+    belong to constraints left out (``Problem.left_out``)."""
     _bases: dict[Any, np.ndarray] = field(default_factory=dict, repr=False)
     _warm_solver: Any = field(default=None, repr=False)
     _evaluators: Any = field(default=None, repr=False)
@@ -500,7 +503,7 @@ class CompiledProblem:
 
         Returns:
             dict with ``t`` (N,), ``q``/``qd``/``qdd`` (N, n), ``signals`` (name -> (N, k)),
-            ``L`` (n_integrands, N), ``G`` (r, N), ``E`` (e, N).
+            ``L`` (n_integrands, N), ``G`` (r, N: the imposed rows), ``E`` (e, N).
         """
         s = self.s if s is None else np.asarray(s, dtype=float)
         C, T, _ = self.decode(x, P)
@@ -524,8 +527,9 @@ class CompiledProblem:
         for name, size in self.signal_layout:
             signals[name] = stack[:, row : row + size].copy()
             row += size
+        rows = G.T if self.imposed is None else G.T[self.imposed]
         return {"t": s * T, "q": Q, "qd": Qd, "qdd": Qdd, "qddd": Qddd, "signals": signals,
-                "L": L.T, "G": G.T, "E": E.T, "T": T, "C": C}
+                "L": L.T, "G": rows, "E": E.T, "T": T, "C": C}
 
     def resample(self, result: Any, samples: int = 1001, parameters: Any = None) -> dict[str, Any]:
         """A solution's trajectory and every signal on ``samples`` uniform times.
@@ -675,6 +679,7 @@ def build(
         jit=jit, fixed=model.fixed, baked=model.baked, mode=mode,
         derivative_options=derivative_options, _probes=probes,
         design_scale=model.design_scale, awaited_libraries=awaited,
+        imposed=None if model.r == model.n_rows else model.imposed,
     )
     compiled.build_time_s = time.perf_counter() - t_start
     return compiled
@@ -699,8 +704,10 @@ class _SampleModel:
         integrand_names: criteria with an integrand, in the order of L.
         weights: their weights.
         constraint_labels: one per signal constraint.
-        row_constraint: (r,) index into ``constraint_labels`` of each row of G.
-        lower, upper: (r,) bounds of the rows of G.
+        row_constraint: (n_rows,) index into ``constraint_labels`` of each row of G.
+        lower, upper: (n_rows,) bounds of the rows of G.
+        imposed: (r,) the rows of G that g imposes (all but those of
+            ``Problem.left_out``), in order.
         peak_criteria: criteria with a peak (an epigraph variable each).
         peak_rows: rows of E of each peak criterion (together e).
     """
@@ -720,10 +727,17 @@ class _SampleModel:
     upper: np.ndarray
     peak_criteria: tuple[Criterion, ...]
     peak_rows: tuple[int, ...]
+    imposed: np.ndarray
+
+    @property
+    def n_rows(self) -> int:
+        """Rows of G, the model's signal-constraint rows of one sample."""
+        return len(self.row_constraint)
 
     @property
     def r(self) -> int:
-        return len(self.row_constraint)
+        """Rows of G imposed at each constrained sample."""
+        return len(self.imposed)
 
     @property
     def e(self) -> int:
@@ -788,6 +802,9 @@ def _sample_model(problem: Problem, criteria: tuple[Criterion, ...]) -> _SampleM
         labels.append(con.label)
         row_constraint += [len(labels) - 1] * expr.numel()
     G = ca.vertcat(*g_rows) if g_rows else ca.SX(0, 1)
+    left_out = set(problem.left_out)
+    imposed = np.array([k for k, c in enumerate(row_constraint) if labels[c] not in left_out],
+                       dtype=int)
 
     e_rows, peak_rows = [], []
     for k, c in enumerate(peak_criteria):
@@ -808,7 +825,7 @@ def _sample_model(problem: Problem, criteria: tuple[Criterion, ...]) -> _SampleM
         integrand_names=tuple(integrand_names), weights=tuple(weights),
         constraint_labels=tuple(labels), row_constraint=tuple(row_constraint),
         lower=_concatenated(lo_rows), upper=_concatenated(hi_rows),
-        peak_criteria=peak_criteria, peak_rows=tuple(peak_rows),
+        peak_criteria=peak_criteria, peak_rows=tuple(peak_rows), imposed=imposed,
     )
 
 
@@ -938,8 +955,9 @@ def _constraint_rows(
     Nc = len(chosen)
     r, e = model.r, model.e
     if r:
-        add(np.tile(np.array(model.row_constraint), Nc), np.repeat(chosen, r), RowKind.SIGNAL,
-            np.tile(model.lower, Nc), np.tile(model.upper, Nc))
+        imposed = model.imposed
+        add(np.tile(np.array(model.row_constraint)[imposed], Nc), np.repeat(chosen, r),
+            RowKind.SIGNAL, np.tile(model.lower[imposed], Nc), np.tile(model.upper[imposed], Nc))
     if e:
         peak_labels: list[int] = []
         for k, c in enumerate(model.peak_criteria):
@@ -1009,10 +1027,11 @@ def _derivatives(
         f: Any = f_global
         if model.integrand_names:
             f = f + T * ca.dot(ca.DM(list(model.weights)), ca.mtimes(Lm, ca.DM(w_pts)))
-        g = ca.vertcat(rows.head, ca.vec(Gm[:, rows.chosen.tolist()]), ca.vec(Em), rows.tail)
+        G = Gm[model.imposed.tolist(), rows.chosen.tolist()]
+        g = ca.vertcat(rows.head, ca.vec(G), ca.vec(Em), rows.tail)
         return ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"]), {}, {}, ()
     local = local_sample_functions(model.function, spline, s_pts, n_y, model.n_p, free_T,
-                                   np.asarray(model.weights, dtype=float))
+                                   np.asarray(model.weights, dtype=float), model.imposed)
     asm = assembly(local, spline, free_T, n_y)
     per_sample = map_samples(local, asm)
     counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1)))

@@ -153,6 +153,12 @@ class Problem:
             at the last): fewer rows make IPOPT's linear algebra cheaper (its cost grows
             with the rows); the dense re-check and its back-off still guarantee the
             constraints between the samples.
+        left_out: labels of signal constraints that this problem does not impose (a
+            relaxation): the per-sample model still computes their rows, so the problem
+            with and without them compiles the same per-sample value, Hessian and probe
+            (one C compilation serves both, :mod:`sitstand.optimize.jit`); only the
+            constraint Jacobian is the imposed rows' own. They bind nothing: not in g,
+            not in the dense re-check.
     """
 
     signals: ca.Function
@@ -172,6 +178,7 @@ class Problem:
     dense_factor: int = 10
     tolerance: float = 1e-6
     constraint_stride: int = 1
+    left_out: Sequence[str] = ()
 
     @property
     def n(self) -> int:
@@ -192,6 +199,7 @@ class Problem:
         return criteria_from(self.criteria)
 
     def signal_constraints(self) -> tuple[SignalConstraint, ...]:
+        """Every signal constraint, those left out (:attr:`left_out`) too."""
         return tuple(c for c in flatten(self.constraints) if isinstance(c, SignalConstraint))
 
     def design_constraints(self) -> tuple[DesignConstraint, ...]:
@@ -227,6 +235,10 @@ class Problem:
         if not (isinstance(stride, (int, np.integer)) and stride >= 1):
             raise InputError(f"constraint_stride: must be an integer >= 1, got {stride}")
         self.duration.check()
+        labels = {c.label for c in self.signal_constraints()}
+        unknown = [label for label in self.left_out if label not in labels]
+        if unknown:
+            raise InputError(f"left_out: no signal constraint is labelled {unknown[0]!r}")
         names = [d.name for d in self.design]
         if len(set(names)) != len(names):
             raise InputError("design: duplicate design variable names")

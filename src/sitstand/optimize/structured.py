@@ -38,7 +38,12 @@ class SampleFunctions:
     span, column-major (4, n); then T if free; then y), ``b`` (16,) basis values
     (4 orders × 4 functions, row-major), ``s`` normalised time, ``wq`` quadrature weight
     times the criteria's weights' carrier, ``p`` parameters, ``T`` (fixed duration; unused
-    when free); the Hessian also ``sigma`` and ``lam`` (r + e,).
+    when free); the Hessian also ``sigma`` and ``lam`` (n_rows + e,).
+
+    The value and the Hessian cover every row of the per-sample model's G (``n_rows``),
+    the Jacobian only the ``imposed`` ones: a problem that leaves some rows out
+    (``Problem.left_out``) shares the full problem's value, gradient and Hessian (their
+    multipliers are zero), hence its compiled C.
     """
 
     value: Any
@@ -48,6 +53,8 @@ class SampleFunctions:
     n_local: int
     first: np.ndarray  # (N,) index of the first active control point of each sample
     b: np.ndarray  # (16, N)
+    n_rows: int  # rows of G (value, Hessian)
+    imposed: np.ndarray  # (r,) rows of G in the Jacobian
 
 
 def local_sample_functions(
@@ -58,8 +65,14 @@ def local_sample_functions(
     n_p: int,
     free_T: bool,
     criteria_weights: np.ndarray,
+    imposed: np.ndarray | None = None,
 ) -> SampleFunctions:
-    """Build the per-sample functions of the local variables (SX, not yet mapped)."""
+    """Build the per-sample functions of the local variables (SX, not yet mapped).
+
+    Args:
+        imposed: the rows of the model's G that the constraint Jacobian covers (default:
+            all).
+    """
     n = spline.n
     nc_loc = (DEGREE + 1) * n
     ul = ca.SX.sym("ul", nc_loc + int(free_T) + n_y)
@@ -76,6 +89,11 @@ def local_sample_functions(
     L, G, E = sample_fn(derivs[0], derivs[1], derivs[2], derivs[3], s * T, p, y)
     phi = T * wq * ca.dot(ca.DM(criteria_weights), L) if L.numel() else ca.SX(0)
     GE = ca.vertcat(G, E)
+    n_rows = G.numel()
+    imposed = np.arange(n_rows) if imposed is None else np.asarray(imposed, dtype=int)
+    # The full GE when every row is imposed, so that the function (and its C) is the same
+    # as before left-out rows existed.
+    GE_imposed = GE if len(imposed) == n_rows else ca.vertcat(G[imposed.tolist()], E)
     sigma = ca.SX.sym("sigma")
     lam = ca.SX.sym("lam", GE.numel())
     lag = sigma * phi + ca.dot(lam, GE)
@@ -86,7 +104,7 @@ def local_sample_functions(
     gradient = ca.Function("sample_gradient", common, [phi, ca.gradient(phi, ul)], names,
                            ["phi", "grad"])
     jacobian = ca.Function(
-        "sample_jacobian", common, [ca.densify(ca.jacobian(GE, ul))], names, ["jac"]
+        "sample_jacobian", common, [ca.densify(ca.jacobian(GE_imposed, ul))], names, ["jac"]
     )
     hessian = ca.Function(
         "sample_hessian",
@@ -107,7 +125,8 @@ def local_sample_functions(
     for i, k in enumerate(first):
         outside = np.delete(B[:, i, :], np.arange(k, k + DEGREE + 1), axis=1)
         assert np.all(outside == 0.0), "sample outside its span window"
-    return SampleFunctions(value, gradient, jacobian, hessian, ul.numel(), first, bvals)
+    return SampleFunctions(value, gradient, jacobian, hessian, ul.numel(), first, bvals,
+                           n_rows, imposed)
 
 
 @dataclass(frozen=True)
@@ -299,7 +318,7 @@ def structured_functions(
         P: NLP parameters (MX symbol).
         xi: ξ(X, P) (n_xi, 1).
         T_fixed: the fixed duration (an entry of P), or 1 if free (unused).
-        r: per-sample signal-constraint rows.
+        r: per-sample signal-constraint rows in g (``functions.imposed``).
         e: per-sample epigraph rows.
         f_global: objective terms outside the samples (MX of X, P).
         g_head: constraint rows before the per-sample ones (MX).
@@ -323,7 +342,9 @@ def structured_functions(
     pp = P[:n_p]
     phi, GE = value_m(U, Bm, Sm, Wm, pp, T_fixed)
     f = ca.sum2(phi) + f_global
-    G, E = ca.vec(GE[:r, chosen.tolist()]), ca.vec(GE[r:, :])
+    n_rows, imposed = functions.n_rows, functions.imposed
+    assert len(imposed) == r, "imposed rows and r disagree"
+    G, E = ca.vec(GE[imposed.tolist(), chosen.tolist()]), ca.vec(GE[n_rows:, :])
     g = ca.vertcat(g_head, G, E, g_tail)
     D = None if asm.selection else ca.jacobian(xi, X)
 
@@ -362,8 +383,11 @@ def structured_functions(
     if Nc != N:  # multipliers of the constrained samples, zero elsewhere
         spread = ca.DM(ca.Sparsity.triplet(Nc, N, list(range(Nc)), chosen.tolist()), 1.0)
         lam_G = ca.mtimes(lam_G, spread)
+    if r != n_rows:  # multipliers of the imposed rows, zero for those left out
+        place = ca.DM(ca.Sparsity.triplet(n_rows, r, imposed.tolist(), list(range(r))), 1.0)
+        lam_G = ca.mtimes(place, lam_G)
     lam_E = ca.reshape(lam_g[n_head + r * Nc : n_head + r * Nc + e * N], e, N)
-    lam_s = ca.vertcat(lam_G, lam_E) if r + e else ca.MX(0, N)
+    lam_s = ca.vertcat(lam_G, lam_E) if n_rows + e else ca.MX(0, N)
     grad_l, hessians = [], []
     for gr in asm.groups:
         gl_k, H_k = hess_map(_padded(U, gr, width), _padded(Bm, gr, width),

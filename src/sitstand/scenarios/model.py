@@ -494,6 +494,19 @@ def _aided_signals(
     return function, parameters_for(scenario), closed, tuple(design), closure_fn
 
 
+def feet_contact_constraints(scenario: Scenario) -> list[SignalConstraint]:
+    """The feet's contact rows (``feet = "contact"``): the feet push (F_y ≥ the
+    scenario's minimum, at least 0), the centre of pressure stays between heel and toe,
+    and the floor's friction holds them."""
+    grf_min = max(0.0, scenario.feet_grf_y_min_N or 0.0)
+    return [
+        *signal_bound("grf", 1, lower=grf_min, label="feet vertical GRF"),
+        SignalConstraint("feet centre of pressure in the foot",
+                         lambda s: s["cop_margin"], 0.0, np.inf),
+        *friction_cone("grf", 0, 1, scenario.feet_friction_mu, label="feet friction cone"),
+    ]
+
+
 def _constraints(scenario: Scenario, closed: ClosedChain | None) -> list[Any]:
     out: list[Any] = [*assist_constraints(scenario), *support_constraints(scenario)]
     if scenario.limits.torque_max:
@@ -511,15 +524,7 @@ def _constraints(scenario: Scenario, closed: ClosedChain | None) -> list[Any]:
         out.append(SignalConstraint("joint torques within strength",
                                     lambda s: s["strength_margin"], 0.0, np.inf))
     if scenario.feet == "contact":
-        # The feet stand on the floor: they push (F_y >= 0), the centre of pressure stays
-        # between heel and toe, and the floor's friction holds them.
-        grf_min = max(0.0, scenario.feet_grf_y_min_N or 0.0)
-        out += signal_bound("grf", 1, lower=grf_min, label="feet vertical GRF")
-        out.append(
-            SignalConstraint("feet centre of pressure in the foot",
-                             lambda s: s["cop_margin"], 0.0, np.inf)
-        )
-        out += friction_cone("grf", 0, 1, scenario.feet_friction_mu, label="feet friction cone")
+        out += feet_contact_constraints(scenario)
     elif scenario.feet_grf_y_min_N is not None:
         out += signal_bound("grf", 1, lower=scenario.feet_grf_y_min_N, label="feet vertical GRF")
     if scenario.com_x_window_m is not None:

@@ -36,6 +36,7 @@ from sitstand.optimize.solve import initial_x
 from sitstand.scenarios.model import (
     ScenarioModel,
     cop_window,
+    feet_contact_constraints,
     parameters_for,
     scenario_model,
     structure_key,
@@ -389,7 +390,12 @@ def prepare(
     """Build the scenario's optimisation problem (the expensive, once-per-structure step).
 
     With feet on the floor, the problem without the feet's contact rows is built now and
-    the full one when a prediction first needs it (see :class:`Predictor`).
+    the full one when a prediction first needs it (see :class:`Predictor`). The two share
+    their per-sample model: the relaxed problem leaves the contact rows out of g
+    (``Problem.left_out``) but still computes them, so both run the same compiled
+    functions but for the constraint Jacobian, and the full problem's first build compiles
+    that Jacobian alone. (With strength rows the relaxed model has no strength margins, a
+    model of its own: their capacities are costly to evaluate.)
 
     Args:
         ipopt_options: IPOPT options over the defaults (``nlp.DEFAULT_IPOPT``) for every
@@ -399,11 +405,14 @@ def prepare(
     model = scenario_model(scenario)
     relaxed = None
     if scenario.feet == "contact" or scenario.limits.capacity:
-        loose = replace(scenario, limits=replace(scenario.limits, capacity=False))
-        if scenario.feet == "contact":
-            loose = replace(loose, feet="pin", feet_grf_y_min_N=None)  # no feet rows
-        loose_model = scenario_model(loose)
-        relaxed = Predictor(scenario, loose_model, _problem(loose, loose_model), 0.0, jit=jit,
+        loose, loose_model = scenario, model
+        if scenario.limits.capacity:
+            loose = replace(scenario, limits=replace(scenario.limits, capacity=False))
+            loose_model = scenario_model(loose)
+        left_out = tuple(c.label for c in feet_contact_constraints(loose)
+                         ) if scenario.feet == "contact" else ()
+        loose_problem = replace(_problem(loose, loose_model), left_out=left_out)
+        relaxed = Predictor(scenario, loose_model, loose_problem, 0.0, jit=jit,
                             ipopt_options=ipopt_options)
     predictor = Predictor(scenario, model, _problem(scenario, model), 0.0, relaxed, jit,
                           ipopt_options=ipopt_options)
