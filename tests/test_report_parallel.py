@@ -32,3 +32,29 @@ def test_a_failing_job_raises_with_its_message_after_the_others_finish(tmp_path)
 def test_a_child_that_dies_is_an_error() -> None:
     with pytest.raises(RuntimeError, match="ended unexpectedly"):
         run_jobs([lambda: os._exit(3), lambda: 1], processes=2)
+
+
+def test_a_job_that_needs_another_starts_with_its_result(tmp_path) -> None:
+    def first() -> int:
+        return os.getpid()
+
+    def second(pid: int) -> tuple[int, int]:
+        return pid, os.getpid()
+
+    jobs = [first, lambda: "free", second, second]
+    for processes in (2, 1):
+        pid, free, (a, b), (c, _) = run_jobs(jobs, processes=processes, needs={2: 0, 3: 0})
+        assert free == "free" and a == c == pid
+        assert (b != pid) == (processes == 2)  # its own process, or here
+
+    def fails() -> int:
+        raise ValueError("no unaided rise")
+
+    def records(_result: int) -> None:
+        (tmp_path / "ran").write_text("yes")
+
+    with pytest.raises(RuntimeError, match="no unaided rise"):
+        run_jobs([fails, lambda: 1, records], processes=2, needs={2: 0})
+    assert not (tmp_path / "ran").exists()  # what needs a failed job never runs
+    with pytest.raises(ValueError, match="an earlier job only"):
+        run_jobs([first, second], needs={0: 1})

@@ -6,6 +6,10 @@ time side by side. Forked children see the parent's data as it is (nothing is pi
 on the way in); each job's return value (a list of paths, say) comes back through a pipe.
 Without ``fork``, with ``processes = 1`` or inside a daemonic process (a pool's worker,
 which may not have children) the jobs run one after the other here.
+
+A job may need another's result (``needs``): it starts once that job is done, with its
+return value as its one argument (the solves of ``sitstand strategies``: three start
+from the unaided rise's motion, two need nothing, so those two start at once).
 """
 
 from __future__ import annotations
@@ -13,7 +17,8 @@ from __future__ import annotations
 import multiprocessing
 import os
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from multiprocessing.connection import wait
 from typing import Any
 
@@ -39,32 +44,61 @@ def default_processes() -> int:
         return max(os.cpu_count() or 1, 1)
 
 
-def run_jobs(jobs: Sequence[Job], processes: int | None = None) -> list[Any]:
-    """Run ``jobs`` (callables without arguments), at most ``processes`` at a time.
+def run_jobs(
+    jobs: Sequence[Callable[..., Any]], processes: int | None = None,
+    needs: Mapping[int, int] | None = None,
+) -> list[Any]:
+    """Run ``jobs`` (callables without arguments, or of one: see ``needs``), at most
+    ``processes`` at a time.
+
+    Args:
+        needs: job index -> the index of an earlier job whose return value that job
+            takes as its one argument. Each free process takes the first job, in the
+            order of ``jobs``, whose needed job is done.
 
     Returns:
         Each job's return value, in the order of ``jobs``.
 
     Raises:
         RuntimeError: a job raised; the message is the first failure's, with its
-            traceback from the child. Every other job has finished by then.
+            traceback from the child. Every other job has finished by then (those that
+            need a failed one do not run).
         OSError: the first failure was an OSError (disk full...): raised as it was.
         KeyboardInterrupt (or any exception in this process): the running children are
             terminated and reaped first, so that none writes on afterwards.
     """
     count = default_processes() if processes is None else processes
+    needs = dict(needs or {})
+    if any(not 0 <= j < i for i, j in needs.items()):
+        raise ValueError("needs: each job may need an earlier job only")
     if (
         count <= 1
         or len(jobs) <= 1
         or "fork" not in multiprocessing.get_all_start_methods()
         or multiprocessing.current_process().daemon  # a pool's worker may not have children
     ):
-        return [job() for job in jobs]
+        here: list[Any] = []
+        for i, job in enumerate(jobs):
+            here.append(job(here[needs[i]]) if i in needs else job())
+        return here
     context = multiprocessing.get_context("fork")
     results: list[Any] = [None] * len(jobs)
+    done: set[int] = set()
+    failed: set[int] = set()
     failures: list[Any] = []  # messages, or OSErrors
     running: list[tuple[int, Any, Any]] = []
     pending = list(enumerate(jobs))
+
+    def startable() -> tuple[int, Callable[[], Any]] | None:
+        for entry in pending:
+            index, job = entry
+            if index not in needs:
+                pending.remove(entry)
+                return index, job
+            if needs[index] in done:
+                pending.remove(entry)
+                return index, partial(job, results[needs[index]])
+        return None
 
     def collect(entry: tuple[int, Any, Any]) -> None:
         index, process, receive = entry
@@ -76,18 +110,27 @@ def run_jobs(jobs: Sequence[Job], processes: int | None = None) -> list[Any]:
         receive.close()
         if ok:
             results[index] = value
+            done.add(index)
         else:
             failures.append(value)
+            failed.add(index)
 
     try:
         while pending or running:
-            while pending and len(running) < count:
-                index, job = pending.pop(0)
+            # Jobs that need a failed one never run (nor those that need them).
+            while dropped := [e for e in pending if needs.get(e[0], -1) in failed]:
+                for entry in dropped:
+                    pending.remove(entry)
+                    failed.add(entry[0])
+            while len(running) < count and (chosen := startable()) is not None:
+                index, job = chosen
                 receive, send = context.Pipe(duplex=False)
                 process = context.Process(target=_child, args=(job, send), daemon=True)
                 process.start()
                 send.close()  # the child holds the writing end now
                 running.append((index, process, receive))
+            if not running:
+                break
             ready = wait([receive for _, _, receive in running])  # whichever finishes first
             entry = next(e for e in running if e[2] in ready)
             running.remove(entry)

@@ -55,6 +55,13 @@ SOLVE_ORDER = ("device", "armrests", "grab-bar", "helper", "knee-assist")
 an empty compiled-C cache, 2.0 / 7.2 s (the device: two problems), 0.8 / 3.5 s
 (armrests), 0.7 / 4.4 s (grab bar), 0.2 / 1.2 s (helper), 0.25 / 0.7 s (knee assist)."""
 
+HANDS_ON_SUPPORT = ("armrests", "grab-bar")
+"""The strategies that do not start from the unaided motion: from it (arms idle, the
+hand-off early) the armrests' solve took 44 iterations, 4.2 s, to a worse optimum (effort
+8117 against 7059 from the default start; 16 iterations, 1.4 s), measured on the default
+subject."""
+
+
 TABLE_KEYS = ("strategy", "status", "knee_peak_reduction_pct", "hip_peak_reduction_pct",
               "ankle_peak_reduction_pct", "effort_reduction_pct", "arm_load_body_weight_share",
               "valid")
@@ -118,22 +125,24 @@ def solve_strategies(
     progress: Callable[[str], None] | None = None,
     names: Sequence[str] | None = None,
 ) -> tuple[StrategyRun, list[StrategyRun]]:
-    """Solve the unaided rise, then each strategy from its seeded starts and (but for the
+    """Solve the unaided rise and each strategy from its seeded starts and (but for the
     hands on a support, see below) from the unaided motion, one more start: those
     strategies' problems contain the unaided rise when their help is nil."""
     say = progress or (lambda _text: None)
     base, scenarios = task_scenarios(subject, duration_s, starts, names)
-    unaided = StrategyRun("unaided", prepare(base).predict())
-    say(f"unaided: {unaided.prediction.status}")
-    # The strategies side by side, a forked process a core (each then solves its own
-    # starts one after the other): independent problems, so the same answers as one
-    # after the other here (run_jobs falls back to that where it cannot fork).
-    say(f"{', '.join(scenarios)}: solving")
-    # The longest first, so that the others fill the second core meanwhile and no core
-    # idles at the end (SOLVE_ORDER).
+    # Side by side, a forked process a core (each solves its own starts one after the
+    # other): independent problems, so the same answers as one after the other here
+    # (run_jobs falls back to that where it cannot fork). The unaided rise first, and
+    # the strategies that start from its motion once it is there; meanwhile the others
+    # start on the second core. The longest first (SOLVE_ORDER), so that the others fill
+    # the second core meanwhile and no core idles at the end.
+    say(f"unaided, {', '.join(scenarios)}: solving")
     order = sorted(scenarios, key=SOLVE_ORDER.index)
-    solved = run_jobs([partial(_strategy, name, scenarios[name], unaided.prediction)
-                       for name in order])
+    jobs = [partial(_unaided, base)] + [partial(_strategy, name, scenarios[name])
+                                        for name in order]
+    needs = {1 + k: 0 for k, name in enumerate(order) if name not in HANDS_ON_SUPPORT}
+    unaided, *solved = run_jobs(jobs, needs=needs)
+    say(f"unaided: {unaided.prediction.status}")
     by_name = dict(zip(order, solved, strict=True))
     runs = [by_name[name] for name in scenarios]
     for run in runs:
@@ -141,12 +150,12 @@ def solve_strategies(
     return unaided, runs
 
 
-def _strategy(name: str, sc: Scenario, unaided: Prediction) -> StrategyRun:
-    # Not for hands on a support: from the unaided motion (arms idle, the hand-off
-    # early) the armrests' solve took 44 iterations, 4.2 s, to a worse optimum (effort
-    # 8117 against 7059 from the default start; 16 iterations, 1.4 s), measured on the
-    # default subject.
-    start_from = None if name in ("armrests", "grab-bar") else unaided
+def _unaided(base: Scenario) -> StrategyRun:
+    return StrategyRun("unaided", prepare(base).predict())
+
+
+def _strategy(name: str, sc: Scenario, unaided: StrategyRun | None = None) -> StrategyRun:
+    start_from = None if unaided is None else unaided.prediction
     return StrategyRun(name, prepare(sc).predict(start_from=start_from))
 
 
