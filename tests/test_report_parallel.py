@@ -58,3 +58,12 @@ def test_a_job_that_needs_another_starts_with_its_result(tmp_path) -> None:
     assert not (tmp_path / "ran").exists()  # what needs a failed job never runs
     with pytest.raises(ValueError, match="an earlier job only"):
         run_jobs([first, second], needs={0: 1})
+
+
+def test_meanwhile_runs_here_once_while_the_children_work(tmp_path) -> None:
+    calls: list[int] = []
+    for processes in (2, 1):
+        calls.clear()
+        results = run_jobs([lambda: os.getpid()] * 3, processes=processes,
+                           meanwhile=lambda: calls.append(os.getpid()))
+        assert calls == [os.getpid()] and len(results) == 3

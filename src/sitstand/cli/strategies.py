@@ -77,7 +77,8 @@ def strategies(duration: float | None, chosen: tuple[str, ...], **options: Any) 
     task_scenarios(subject, duration, o.starts, names)
     out = claim_out(o.out_dir, o.overwrite)
     reporter = Reporter(o.quiet or o.as_json)
-    unaided, runs = solve_strategies(subject, duration, o.starts, reporter.step, names)
+    unaided, runs = solve_strategies(subject, duration, o.starts, reporter.step, names,
+                                     meanwhile=_load_plotting)
     table = strategy_table(unaided, runs)
     info = details(unaided, runs)
     with writing(out, o.overwrite, command="strategies") as folder:
@@ -107,11 +108,28 @@ def strategies(duration: float | None, chosen: tuple[str, ...], **options: Any) 
         sys.exit(1)
 
 
-def _figures(folder: Path, unaided: StrategyRun, runs: list[StrategyRun],
-             table: list[dict[str, Any]]) -> None:
+def _load_plotting() -> None:
+    """matplotlib with its file backend (0.4 s to import: done while the solves run)."""
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
+
+
+def _figures(folder: Path, unaided: StrategyRun, runs: list[StrategyRun],
+             table: list[dict[str, Any]]) -> None:
+    """``strategies.png`` and ``torques.png``, side by side in two processes."""
+    from functools import partial
+
+    from sitstand.report.parallel import run_jobs
+
+    _load_plotting()
+    run_jobs([partial(_peaks_figure, folder, unaided, runs, table),
+              partial(_torques_figure, folder, unaided, runs)])
+
+
+def _peaks_figure(folder: Path, unaided: StrategyRun, runs: list[StrategyRun],
+                  table: list[dict[str, Any]]) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
@@ -140,6 +158,10 @@ def _figures(folder: Path, unaided: StrategyRun, runs: list[StrategyRun],
     fig.tight_layout()
     fig.savefig(folder / "strategies.png", dpi=110)
     plt.close(fig)
+
+
+def _torques_figure(folder: Path, unaided: StrategyRun, runs: list[StrategyRun]) -> None:
+    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.6), sharex=True)
     for ax, joint in zip(axes, JOINTS, strict=True):

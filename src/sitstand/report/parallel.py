@@ -46,7 +46,7 @@ def default_processes() -> int:
 
 def run_jobs(
     jobs: Sequence[Callable[..., Any]], processes: int | None = None,
-    needs: Mapping[int, int] | None = None,
+    needs: Mapping[int, int] | None = None, meanwhile: Callable[[], Any] | None = None,
 ) -> list[Any]:
     """Run ``jobs`` (callables without arguments, or of one: see ``needs``), at most
     ``processes`` at a time.
@@ -55,6 +55,10 @@ def run_jobs(
         needs: job index -> the index of an earlier job whose return value that job
             takes as its one argument. Each free process takes the first job, in the
             order of ``jobs``, whose needed job is done.
+        meanwhile: called here once the first jobs have started: this process's own work
+            while it would wait for its children (``sitstand strategies`` loads its
+            plotting library). Its return value is dropped. Without children, before the
+            jobs.
 
     Returns:
         Each job's return value, in the order of ``jobs``.
@@ -77,6 +81,8 @@ def run_jobs(
         or "fork" not in multiprocessing.get_all_start_methods()
         or multiprocessing.current_process().daemon  # a pool's worker may not have children
     ):
+        if meanwhile is not None:
+            meanwhile()
         here: list[Any] = []
         for i, job in enumerate(jobs):
             here.append(job(here[needs[i]]) if i in needs else job())
@@ -119,9 +125,9 @@ def run_jobs(
         while pending or running:
             # Jobs that need a failed one never run (nor those that need them).
             while dropped := [e for e in pending if needs.get(e[0], -1) in failed]:
-                for entry in dropped:
-                    pending.remove(entry)
-                    failed.add(entry[0])
+                for waiting in dropped:
+                    pending.remove(waiting)
+                    failed.add(waiting[0])
             while len(running) < count and (chosen := startable()) is not None:
                 index, job = chosen
                 receive, send = context.Pipe(duplex=False)
@@ -131,6 +137,9 @@ def run_jobs(
                 running.append((index, process, receive))
             if not running:
                 break
+            if meanwhile is not None:
+                meanwhile()
+                meanwhile = None
             ready = wait([receive for _, _, receive in running])  # whichever finishes first
             entry = next(e for e in running if e[2] in ready)
             running.remove(entry)

@@ -124,10 +124,16 @@ def solve_strategies(
     starts: int | None = None,
     progress: Callable[[str], None] | None = None,
     names: Sequence[str] | None = None,
+    meanwhile: Callable[[], Any] | None = None,
 ) -> tuple[StrategyRun, list[StrategyRun]]:
     """Solve the unaided rise and each strategy from its seeded starts and (but for the
     hands on a support, see below) from the unaided motion, one more start: those
-    strategies' problems contain the unaided rise when their help is nil."""
+    strategies' problems contain the unaided rise when their help is nil.
+
+    Args:
+        meanwhile: the caller's own work, done in this process while the solves run in
+            others (:func:`~sitstand.report.parallel.run_jobs`).
+    """
     say = progress or (lambda _text: None)
     base, scenarios = task_scenarios(subject, duration_s, starts, names)
     # Side by side, a forked process a core (each solves its own starts one after the
@@ -141,7 +147,7 @@ def solve_strategies(
     jobs = [partial(_unaided, base)] + [partial(_strategy, name, scenarios[name])
                                         for name in order]
     needs = {1 + k: 0 for k, name in enumerate(order) if name not in HANDS_ON_SUPPORT}
-    unaided, *solved = run_jobs(jobs, needs=needs)
+    unaided, *solved = run_jobs(jobs, needs=needs, meanwhile=meanwhile)
     say(f"unaided: {unaided.prediction.status}")
     by_name = dict(zip(order, solved, strict=True))
     runs = [by_name[name] for name in scenarios]
