@@ -14,14 +14,14 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+demo: $(STAMP) tcc
 	$(BIN)/sitstand demo --out out/demo --overwrite  # replaces only a folder sitstand wrote
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/mypy src
 
-test: lint chromium docs
+test: lint chromium tcc docs
 	$(BIN)/python -m pytest --cov=sitstand --cov-report=term --durations=25
 
 # The documentation site (mkdocs.yml): the docs/ pages and the API reference from the
@@ -34,11 +34,20 @@ docs: $(STAMP)
 chromium:
 	command -v chromium >/dev/null || (apt-get update && apt-get install -y chromium)
 
+# A quick C compiler for first builds (src/sitstand/optimize/jit.py): with an empty
+# compiled-C cache, `sitstand strategies` took 6 s with it against 10.5 s with gcc alone.
+# Optional: without it (no apt-get, no root) sitstand compiles with gcc alone.
+.PHONY: tcc
+tcc:
+	@command -v tcc >/dev/null || apt-get install -y -q tcc >/dev/null 2>&1 \
+	  || (apt-get update -q >/dev/null 2>&1 && apt-get install -y -q tcc >/dev/null 2>&1) \
+	  || echo "note: tcc is not installed; first builds compile with gcc alone (slower)"
+
 # the validity audit's property test with 2000 random scenarios (not in `make test`)
 test-property-long: $(STAMP)
 	SITSTAND_PROPERTY_EXAMPLES=2000 $(BIN)/python -m pytest tests/test_validity_property.py
 
-bench: $(STAMP)
+bench: $(STAMP) tcc
 	$(BIN)/python benchmarks/run.py
 
 # The input fuzz at length: 5000 malformed inputs (make test runs 640, under a minute).

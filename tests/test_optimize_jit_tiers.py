@@ -1,11 +1,14 @@
-"""Tiered C compilation: a large source is compiled fast (-O0) first, optimised later.
+"""Tiered C compilation: a first build compiles quickly (tcc, or gcc's -O0 for a large
+source), the optimised library comes later from the background compiler.
 
-The two tiers must give the same numbers bit for bit (same operations, same order), and
-the next build must pick the optimised library up once the background compiler is done.
+The tiers must give the same numbers bit for bit (same operations, same order), and the
+next build must pick the optimised library up once the background compiler is done.
+The tests of gcc's own tiers switch the quick compiler off (``SITSTAND_QUICK_CC=""``).
 """
 
 from __future__ import annotations
 
+import shutil
 import time
 
 import casadi as ca
@@ -36,6 +39,7 @@ def test_large_source_is_compiled_fast_first_then_optimised(tmp_path, monkeypatc
     if jit.compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
+    monkeypatch.setenv("SITSTAND_QUICK_CC", "")
     monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
     monkeypatch.setattr(jit, "TIERED_BYTES", 0)  # every source counts as large
     f = _function()
@@ -74,6 +78,7 @@ def test_a_source_above_its_limit_runs_in_the_virtual_machine_until_optimised(
     if jit.compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
+    monkeypatch.setenv("SITSTAND_QUICK_CC", "")
     monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
     z = ca.SX.sym("z")
     f, other = _function(), ca.Function("small_probe", [z], [2.0 * z])
@@ -92,11 +97,17 @@ def test_a_source_above_its_limit_runs_in_the_virtual_machine_until_optimised(
         assert np.array_equal(np.asarray(a), np.asarray(b))  # same numbers, bit for bit
 
 
-def test_a_predictor_rebuilds_once_the_optimised_libraries_are_there(tmp_path, monkeypatch):
-    """A build with an empty cache that interpreted a function is replaced by the
-    compiled one once the background compiler is done: same answers, bit for bit."""
+@pytest.mark.parametrize("quick", ["", jit.QUICK_COMPILER])
+def test_a_predictor_rebuilds_once_the_optimised_libraries_are_there(
+        tmp_path, monkeypatch, quick):
+    """A build with an empty cache that interpreted a function (gcc alone) or compiled
+    them all with the quick compiler is replaced by the optimised one once the
+    background compiler is done: same answers, bit for bit."""
     if jit.compiler() is None:
         pytest.skip("no C compiler")
+    if quick and shutil.which(quick) is None:
+        pytest.skip(f"no {quick}")
+    monkeypatch.setenv("SITSTAND_QUICK_CC", quick)
     from sitstand.optimize import nlp
     from sitstand.scenarios.predict import prepare
     from sitstand.scenarios.scenario import load_preset
@@ -129,6 +140,7 @@ def test_the_relaxed_and_full_problems_share_their_compiled_functions(tmp_path, 
 
     monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
     monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
+    monkeypatch.setenv("SITSTAND_QUICK_CC", "")  # no background libraries to count
     predictor = prepare(load_preset("unaided"))  # builds the relaxed problem
     relaxed = {p.name for p in tmp_path.glob("*.so")}
     predictor.compiled  # noqa: B018 - the full problem
@@ -136,3 +148,23 @@ def test_the_relaxed_and_full_problems_share_their_compiled_functions(tmp_path, 
     assert len(added) == 1 and next(iter(added)).startswith("sitstand_nlp_sample_jacobian")
     assert predictor.relaxed is not None
     assert predictor.relaxed.problem.left_out and predictor.relaxed.model is predictor.model
+
+
+def test_the_quick_compiler_compiles_first_and_gcc_optimises_later(tmp_path, monkeypatch):
+    if jit.compiler() is None or shutil.which(jit.QUICK_COMPILER) is None:
+        pytest.skip(f"no C compiler or no {jit.QUICK_COMPILER}")
+    monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
+    monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
+    monkeypatch.delenv("SITSTAND_QUICK_CC", raising=False)
+    f = _function()
+    x = np.linspace(-1.0, 1.3, 6)
+    (first,), awaited = jit.compile_tracked([f], "quick", [0])  # never interpreted
+    assert first is not f and len(awaited) == 1
+    assert len(list(tmp_path.glob("*.so"))) == 1  # the quick library, at once
+    _wait_for("*.so", tmp_path)
+    assert awaited[0].exists(), "gcc did not make the optimised library"
+    (second,), again = jit.compile_tracked([f], "quick", [0])
+    assert again == () and len(list(tmp_path.glob("*.so"))) == 2
+    for a, b, c in zip(first(x), second(x), f(x)):
+        assert np.array_equal(np.asarray(a), np.asarray(b))  # same numbers, bit for bit
+        assert np.array_equal(np.asarray(a), np.asarray(c))  # as CasADi's own evaluation

@@ -22,15 +22,26 @@ finds it. The tiers compute the same operations in the same order (no fast-math,
 fused multiply-adds), so the numbers are the same; only the speed differs.
 ``$SITSTAND_CFLAGS`` (one set of flags for all) switches tiers off.
 
-A function may also be *interpreted* on a first build: the caller gives, per function, a
-source size above which compiling it costs more than it saves (``interpret_above``, from
-how often the function is called). Such a function is used as it is, in CasADi's virtual
-machine (the same operations in the same order: the same numbers bit for bit, measured
-on the five-link and six-bar problems' Jacobians and Hessians, and tested), until its
-optimised library is in the cache; the background compiler makes it as above. The NLP's
-thresholds and their measurements: ``INTERPRET_JACOBIAN_BYTES`` and
-``INTERPRET_HESSIAN_BYTES`` in :mod:`sitstand.optimize.nlp`. A build that used ``-O0`` or
-the virtual machine is rebuilt by its owner once the optimised libraries exist
+A quick compiler, when installed, replaces both on a first build: the Tiny C Compiler
+(``tcc``, :data:`QUICK_COMPILER`) compiles the six-bar's 1.2 MB span Hessian in 0.04 s
+(gcc: 1.4 s at ``-O0``, 12 s at ``-Og``), and its code runs about as fast as gcc's
+``-O0``. Every function whose optimised library (``-Og`` below :data:`TIERED_BYTES`, the
+background tier above) is not cached is then compiled by it at once, and gcc makes the
+optimised library in the background as above. It too computes the same operations in
+the same order: the same numbers bit for bit (tested). ``$SITSTAND_QUICK_CC`` names
+another quick compiler, or (empty) none; ``make demo``, ``make test`` and ``make bench``
+install ``tcc`` where they can.
+
+Without a quick compiler, a function may also be *interpreted* on a first build: the
+caller gives, per function, a source size above which compiling it costs more than it
+saves (``interpret_above``, from how often the function is called). Such a function is
+used as it is, in CasADi's virtual machine (the same operations in the same order: the
+same numbers bit for bit, measured on the five-link and six-bar problems' Jacobians and
+Hessians, and tested), until its optimised library is in the cache; the background
+compiler makes it as above. The NLP's thresholds and their measurements:
+``INTERPRET_JACOBIAN_BYTES`` and ``INTERPRET_HESSIAN_BYTES`` in
+:mod:`sitstand.optimize.nlp`. A build that used the quick tier, ``-O0`` or the virtual
+machine is rebuilt by its owner once the optimised libraries exist
 (:func:`compile_tracked`, ``CompiledProblem.upgradable``), so a long session (a sweep's
 worker, the designer) does not keep the slow tier.
 """
@@ -59,6 +70,10 @@ stay those of the other tiers. The library's name includes the CPU (see :func:`_
 REQUIRED = ("-fPIC", "-shared", "-w")
 TIERED_BYTES = 400_000
 """C sources larger than this are compiled at :data:`FAST_FLAGS` first (see above)."""
+QUICK_COMPILER = "tcc"
+"""The first tier's compiler when it is installed (``$SITSTAND_QUICK_CC`` replaces it;
+empty: none): see the module docstring."""
+QUICK_FLAGS = ("-fPIC", "-shared", "-w")
 STALE_S = 600.0
 """A background compilation still pending after this long is taken as dead, s."""
 
@@ -115,6 +130,15 @@ def _compile_later(cc: str, used: tuple[str, ...], source: bytes, library: Path)
     # full share of the CPU whatever its niceness, and slow the build that is waiting.
     subprocess.Popen(["sh", "-c", script], stdin=subprocess.DEVNULL,
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def quick_compiler() -> str | None:
+    """The first tier's compiler (:data:`QUICK_COMPILER` or ``$SITSTAND_QUICK_CC``), if
+    installed and the tiers are on (``$SITSTAND_CFLAGS`` unset)."""
+    if "SITSTAND_CFLAGS" in os.environ:
+        return None
+    name = os.environ.get("SITSTAND_QUICK_CC", QUICK_COMPILER)
+    return shutil.which(name) if name else None
 
 
 def cache_dir() -> Path:
@@ -186,6 +210,7 @@ def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int 
     tiered = "SITSTAND_CFLAGS" not in os.environ
     fast = (*FAST_FLAGS, *REQUIRED)
     optimised = (*OPTIMISED_FLAGS, *REQUIRED)
+    quick = quick_compiler()
     directory = cache_dir()
     libraries: list[Path | None] = []  # None: this function as it is (the VM)
     awaited: list[Path] = []  # the optimised libraries the background compiler makes
@@ -194,15 +219,24 @@ def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int 
         for f, limit in zip(functions, limits, strict=True):
             source = _source(f, tmp)
             library = _library(directory, stem, f.name(), source, used)
-            this = used
+            command = [cc, *used]
             interpreted = limit is not None and len(source) > limit
-            if tiered and (len(source) > TIERED_BYTES or interpreted):
+            if quick is not None:  # the quick tier now, the optimised library later
+                final = optimised if len(source) > TIERED_BYTES else used
+                library = _library(directory, stem, f.name(), source, final)
+                if not library.exists():
+                    _compile_later(cc, final, source, library)
+                    awaited.append(library)
+                    library = _library(directory, stem, f.name(), source,
+                                       (Path(quick).name, *QUICK_FLAGS))
+                    command = [quick, *QUICK_FLAGS]
+            elif tiered and (len(source) > TIERED_BYTES or interpreted):
                 library = _library(directory, stem, f.name(), source, optimised)
                 if not library.exists():
                     _compile_later(cc, optimised, source, library)
                     awaited.append(library)
                     library = _library(directory, stem, f.name(), source, fast)
-                    this = fast
+                    command = [cc, *fast]
                     if interpreted and not library.exists():
                         libraries.append(None)
                         continue
@@ -211,7 +245,7 @@ def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int 
                 continue
             c_file = Path(tmp, f"{f.name()}.c")
             out = Path(tmp, library.name)
-            process = subprocess.Popen([cc, *this, str(c_file), "-o", str(out), "-lm"],
+            process = subprocess.Popen([*command, str(c_file), "-o", str(out), "-lm"],
                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
             jobs.append((process, out, library))
         for process, out, library in jobs:

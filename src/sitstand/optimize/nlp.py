@@ -60,8 +60,10 @@ JIT_OPTIONS: dict[str, Any] = {
 }
 
 INTERPRET_JACOBIAN_BYTES = 250_000
-"""A first build (its optimised library not yet cached) runs the mapped per-sample
-Jacobian interpreted when its C source is larger than this (:mod:`sitstand.optimize.jit`).
+"""Without the quick compiler (:data:`sitstand.optimize.jit.QUICK_COMPILER`, which
+compiles any of these in milliseconds), a first build (its optimised library not yet
+cached) runs the mapped per-sample Jacobian interpreted when its C source is larger than
+this (:mod:`sitstand.optimize.jit`).
 It is called once an iteration: the six-bar's full problem's (286 kB) took 1.34 s to
 compile at ``-Og`` and costs 3.6 ms interpreted against 0.6 ms compiled, so compiling
 pays after ~450 iterations; the five-link models' (410 kB) 0.54 s at ``-O0`` against
