@@ -108,6 +108,7 @@ def test_a_predictor_rebuilds_once_the_optimised_libraries_are_there(
     if quick and shutil.which(quick) is None:
         pytest.skip(f"no {quick}")
     monkeypatch.setenv("SITSTAND_QUICK_CC", quick)
+    monkeypatch.setattr(jit, "QUICK_ABOVE_BYTES", 0)  # every source to the quick compiler
     from sitstand.optimize import nlp
     from sitstand.scenarios.predict import prepare
     from sitstand.scenarios.scenario import load_preset
@@ -156,6 +157,7 @@ def test_the_quick_compiler_compiles_first_and_gcc_optimises_later(tmp_path, mon
     monkeypatch.setenv("SITSTAND_CACHE", str(tmp_path))
     monkeypatch.delenv("SITSTAND_CFLAGS", raising=False)
     monkeypatch.delenv("SITSTAND_QUICK_CC", raising=False)
+    monkeypatch.setattr(jit, "QUICK_ABOVE_BYTES", 0)
     f = _function()
     x = np.linspace(-1.0, 1.3, 6)
     (first,), awaited = jit.compile_tracked([f], "quick", [0])  # never interpreted

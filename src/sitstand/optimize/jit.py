@@ -26,8 +26,9 @@ A quick compiler, when installed, replaces both on a first build: the Tiny C Com
 (``tcc``, :data:`QUICK_COMPILER`) compiles the six-bar's 1.2 MB span Hessian in 0.04 s
 (gcc: 1.4 s at ``-O0``, 12 s at ``-Og``), and its code runs about as fast as gcc's
 ``-O0``. Every function whose optimised library (``-Og`` below :data:`TIERED_BYTES`, the
-background tier above) is not cached is then compiled by it at once, and gcc makes the
-optimised library in the background as above. It too computes the same operations in
+background tier above) is not cached and whose source is larger than
+:data:`QUICK_ABOVE_BYTES` is then compiled by it at once, and gcc makes the optimised
+library in the background as above. It too computes the same operations in
 the same order: the same numbers bit for bit (tested). ``$SITSTAND_QUICK_CC`` names
 another quick compiler, or (empty) none; ``make demo``, ``make test`` and ``make bench``
 install ``tcc`` where they can.
@@ -74,6 +75,13 @@ QUICK_COMPILER = "tcc"
 """The first tier's compiler when it is installed (``$SITSTAND_QUICK_CC`` replaces it;
 empty: none): see the module docstring."""
 QUICK_FLAGS = ("-fPIC", "-shared", "-w")
+QUICK_ABOVE_BYTES = 100_000
+"""Sources larger than this go to the quick compiler on a first build; smaller ones are
+compiled by gcc at once, as without it (0.1–0.35 s each, side by side, and their code
+runs up to 3 times faster than tcc's). Measured with an empty cache: ``sitstand
+strategies`` 6.3 s with every source to tcc, 6.9 s above 100 kB, 8.2 s above 400 kB;
+two long strength tests (a feasibility sweep, the weak-knee example) 77, 68 and 82 s
+(98 s without tcc)."""
 STALE_S = 600.0
 """A background compilation still pending after this long is taken as dead, s."""
 
@@ -221,7 +229,8 @@ def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int 
             library = _library(directory, stem, f.name(), source, used)
             command = [cc, *used]
             interpreted = limit is not None and len(source) > limit
-            if quick is not None:  # the quick tier now, the optimised library later
+            if quick is not None and len(source) > QUICK_ABOVE_BYTES:
+                # the quick tier now, the optimised library later
                 final = optimised if len(source) > TIERED_BYTES else used
                 library = _library(directory, stem, f.name(), source, final)
                 if not library.exists():
