@@ -61,7 +61,9 @@ class Predictor:
     add five rows per sample (vertical force, centre of pressure, friction), which are
     often all inactive (the unaided rise's CoP stays centimetres from heel and toe) yet
     triple IPOPT's iterations. So the problem is built twice: ``relaxed`` without those
-    rows, and the full one (``compiled``, built on first use). Every prediction solves the
+    rows (left out of g, ``Problem.left_out``, but computed: the two share their compiled
+    functions but for the constraint Jacobian), and the full one (``compiled``, built on
+    first use). Every prediction solves the
     relaxed problem first and audits its best motion with every check of the full
     scenario on the dense grid; if all pass, that motion satisfies the full problem's
     constraints, so it is also a local optimum of the full problem (its feasible set is a

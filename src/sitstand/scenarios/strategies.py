@@ -51,9 +51,10 @@ STRATEGIES = {"armrests": "armrests", "grab-bar": "grab-bar", "knee-assist": "kn
               "helper": "helper", "device": "aided-spring"}
 """Strategy name -> its preset."""
 SOLVE_ORDER = ("device", "armrests", "grab-bar", "helper", "knee-assist")
-"""The strategies by their cost, the longest first: measured build and solve, warm / with
-an empty compiled-C cache, 2.0 / 7.2 s (the device: two problems), 0.8 / 3.5 s
-(armrests), 0.7 / 4.4 s (grab bar), 0.2 / 1.2 s (helper), 0.25 / 0.7 s (knee assist)."""
+"""The strategies by their cost, the longest first: measured build and solve in the
+command's pool, warm / with an empty compiled-C cache (tcc installed), 2.5 / 4.5 s (the
+device: two problems), 1.1 / 2.7 s (armrests), 0.8 / 2.0 s (grab bar), 0.3 / 0.55 s
+(helper), 0.3 / 0.6 s (knee assist); the unaided rise before the device, 0.4 / 1.3 s."""
 
 HANDS_ON_SUPPORT = ("armrests", "grab-bar")
 """The strategies that do not start from the unaided motion: from it (arms idle, the
