@@ -61,17 +61,17 @@ class Predictor:
     add five rows per sample (vertical force, centre of pressure, friction), which are
     often all inactive (the unaided rise's CoP stays centimetres from heel and toe) yet
     triple IPOPT's iterations. So the problem is built twice: ``relaxed`` without those
-    rows (left out of g, ``Problem.left_out``, but computed: the two share their compiled
-    functions but for the constraint Jacobian), and the full one (``compiled``, built on
-    first use). Every prediction solves the
-    relaxed problem first and audits its best motion with every check of the full
-    scenario on the dense grid; if all pass, that motion satisfies the full problem's
-    constraints, so it is also a local optimum of the full problem (its feasible set is a
-    subset of the relaxed one's), and it is the answer. Otherwise the full problem is
-    solved from the relaxed problem's best ``RELAXED_OPTIMA`` distinct optima (every start,
-    the named motions' too, went through the relaxed problem first). The summary's
-    ``solver.feet_contact_rows`` says which: ``"relaxed"`` (inactive, verified),
-    ``"imposed"`` or ``"none"`` (pinned feet).
+    rows (left out of g, ``Problem.left_out``, but computed: the two share their
+    compiled functions but for the constraint Jacobian), and the full one (``compiled``,
+    built on first use). Every prediction solves the relaxed problem first and audits
+    its best motion with every check of the full scenario on the dense grid; if all
+    pass, that motion satisfies the full problem's constraints, so it is also a local
+    optimum of the full problem (its feasible set is a subset of the relaxed one's), and
+    it is the answer. Otherwise the full problem is solved from the relaxed problem's
+    best ``RELAXED_OPTIMA`` distinct optima (every start, the named motions' too, went
+    through the relaxed problem first). The summary's ``solver.feet_contact_rows`` says
+    which: ``"relaxed"`` (inactive, verified), ``"imposed"`` or ``"none"`` (pinned
+    feet).
 
     **Strength rows likewise** (``[limits] capacity``): six rows per sample whose
     capacities are costly to evaluate and, from random starts, hard to satisfy (hundreds

@@ -62,7 +62,6 @@ hand-off early) the armrests' solve took 44 iterations, 4.2 s, to a worse optimu
 8117 against 7059 from the default start; 16 iterations, 1.4 s), measured on the default
 subject."""
 
-
 TABLE_KEYS = ("strategy", "status", "knee_peak_reduction_pct", "hip_peak_reduction_pct",
               "ankle_peak_reduction_pct", "effort_reduction_pct", "arm_load_body_weight_share",
               "valid")
@@ -139,10 +138,10 @@ def solve_strategies(
     base, scenarios = task_scenarios(subject, duration_s, starts, names)
     # Side by side, a forked process a core (each solves its own starts one after the
     # other): independent problems, so the same answers as one after the other here
-    # (run_jobs falls back to that where it cannot fork). The unaided rise first, and
-    # the strategies that start from its motion once it is there; meanwhile the others
-    # start on the second core. The longest first (SOLVE_ORDER), so that the others fill
-    # the second core meanwhile and no core idles at the end.
+    # (run_jobs falls back to that where it cannot fork). The unaided rise first; the
+    # strategies that start from its motion wait for it, the hands-on ones start at once
+    # on the second core. Then the longest first (SOLVE_ORDER), so that no core idles at
+    # the end.
     say(f"unaided, {', '.join(scenarios)}: solving")
     order = sorted(scenarios, key=SOLVE_ORDER.index)
     jobs = [partial(_unaided, base)] + [partial(_strategy, name, scenarios[name])
