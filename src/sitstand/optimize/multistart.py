@@ -145,6 +145,10 @@ def solve_starts(
         if (used <= 1 or "fork" not in multiprocessing.get_all_start_methods()
                 or multiprocessing.current_process().daemon):
             return [_solve_one(job) for job in jobs], 1
+        # Loaded here once, not in each worker: a solve's back-off walks through the
+        # SQP, and each worker would import it and SciPy's linalg again (0.2 s apiece;
+        # `sitstand compare` 0.2-0.5 s faster).
+        import sitstand.optimize.sqp  # noqa: F401
         context = multiprocessing.get_context("fork")
         with context.Pool(used) as pool:
             return pool.map(_solve_one, jobs, chunksize=1), used
