@@ -35,7 +35,7 @@ chromium:
 	command -v chromium >/dev/null || (apt-get update && apt-get install -y chromium)
 
 # A quick C compiler for first builds (src/sitstand/optimize/jit.py): with an empty
-# compiled-C cache, `sitstand strategies` took 6 s with it against 10.5 s with gcc alone.
+# compiled-C cache, `sitstand strategies` took 7 s with it against 10.5-11.8 s with gcc alone.
 # Optional: without it (no apt-get, no root) sitstand compiles with gcc alone.
 .PHONY: tcc
 tcc:

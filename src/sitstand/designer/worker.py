@@ -79,9 +79,8 @@ def change(a: np.ndarray, b: np.ndarray) -> float:
 
 @dataclass
 class Kept:
-    """A valid prediction kept by a worker: its design's text, numbers, and it."""
+    """A valid prediction kept by a worker, with its design's numbers."""
 
-    text: str
     point: np.ndarray
     prediction: Any
 
@@ -136,7 +135,7 @@ class Solver:
                 prediction = predictor.predict(scenario, processes=1, start_from=start_from)
                 method = "cold"
             if prediction.success:
-                kept[text] = Kept(text, point, prediction)
+                kept[text] = Kept(point, prediction)
                 while len(kept) > MAX_KEPT:
                     kept.popitem(last=False)
         info = {"method": method, "build_s": build_s, "solve_s": time.perf_counter() - start,

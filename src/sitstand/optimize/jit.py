@@ -74,7 +74,6 @@ TIERED_BYTES = 400_000
 QUICK_COMPILER = "tcc"
 """The first tier's compiler when it is installed (``$SITSTAND_QUICK_CC`` replaces it;
 empty: none): see the module docstring."""
-QUICK_FLAGS = ("-fPIC", "-shared", "-w")
 QUICK_ABOVE_BYTES = 100_000
 """Sources larger than this go to the quick compiler on a first build; smaller ones are
 compiled by gcc at once, as without it (0.1–0.35 s each, side by side, and their code
@@ -195,9 +194,10 @@ def compile_tracked(
     interpret_above: list[int | None] | None = None,
 ) -> tuple[list[ca.Function], tuple[Path, ...]]:
     """:func:`compile_functions`, and the optimised libraries this build did not find
-    (it used ``-O0`` or the virtual machine instead; the background compiler is making
-    them): once they all exist, a new build of the same functions is faster, with the
-    same numbers. Empty when every library was there (or without a compiler)."""
+    (it used the quick compiler, ``-O0`` or the virtual machine instead; the background
+    compiler is making them): once they all exist, a new build of the same functions is
+    faster, with the same numbers. Empty when every library was there (or without a
+    compiler)."""
     cc = compiler()
     if cc is None:
         return functions, ()
@@ -237,8 +237,8 @@ def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int 
                     _compile_later(cc, final, source, library)
                     awaited.append(library)
                     library = _library(directory, stem, f.name(), source,
-                                       (Path(quick).name, *QUICK_FLAGS))
-                    command = [quick, *QUICK_FLAGS]
+                                       (Path(quick).name, *REQUIRED))
+                    command = [quick, *REQUIRED]
             elif tiered and (len(source) > TIERED_BYTES or interpreted):
                 library = _library(directory, stem, f.name(), source, optimised)
                 if not library.exists():

@@ -28,13 +28,17 @@ class Optimum:
     """A distinct local optimum: its best result and which starts reached it."""
 
     result: SolveResult
-    starts: list[int] = field(default_factory=list)
     members: list[SolveResult] = field(default_factory=list)
     """Every result that reached it (``result`` first), in the order of their objectives."""
 
     @property
+    def starts(self) -> list[int]:
+        """The seeds of the starts that reached it (−1: the default start)."""
+        return [r.seed if r.seed is not None else -1 for r in self.members]
+
+    @property
     def count(self) -> int:
-        return len(self.starts)
+        return len(self.members)
 
 
 @dataclass
@@ -220,9 +224,8 @@ def distinct_optima(
                 and abs(r.duration - ref.duration) <= x_tolerance
             )
             if same_f and same_x:
-                o.starts.append(r.seed if r.seed is not None else -1)
                 o.members.append(r)
                 break
         else:
-            optima.append(Optimum(r, [r.seed if r.seed is not None else -1], [r]))
+            optima.append(Optimum(r, [r]))
     return optima

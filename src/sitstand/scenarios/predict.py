@@ -405,18 +405,19 @@ def prepare(
     """
     start = time.perf_counter()
     model = scenario_model(scenario)
+    problem = _problem(scenario, model)
     relaxed = None
     if scenario.feet == "contact" or scenario.limits.capacity:
-        loose, loose_model = scenario, model
+        loose_model, loose_problem = model, problem
         if scenario.limits.capacity:
             loose = replace(scenario, limits=replace(scenario.limits, capacity=False))
             loose_model = scenario_model(loose)
-        left_out = tuple(c.label for c in feet_contact_constraints(loose)
+            loose_problem = _problem(loose, loose_model)
+        left_out = tuple(c.label for c in feet_contact_constraints(scenario)
                          ) if scenario.feet == "contact" else ()
-        loose_problem = replace(_problem(loose, loose_model), left_out=left_out)
-        relaxed = Predictor(scenario, loose_model, loose_problem, 0.0, jit=jit,
-                            ipopt_options=ipopt_options)
-    predictor = Predictor(scenario, model, _problem(scenario, model), 0.0, relaxed, jit,
+        relaxed = Predictor(scenario, loose_model, replace(loose_problem, left_out=left_out),
+                            0.0, jit=jit, ipopt_options=ipopt_options)
+    predictor = Predictor(scenario, model, problem, 0.0, relaxed, jit,
                           ipopt_options=ipopt_options)
     first = relaxed or predictor
     first.compiled  # noqa: B018 - the problem every prediction solves first, built now
