@@ -15,7 +15,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sitstand.scenarios.predict import _motion, _numbers, prepare
+from sitstand.scenarios.predict import _motion, _numbers, prepare, solve_method
 from sitstand.scenarios.scenario import load_scenario
 
 
@@ -80,13 +80,14 @@ def test_resolve_of_the_same_scenario_gives_the_same_answer():
 
 
 def _like_with_like(predictor, previous, changed):
-    """(the re-solve, the cold IPOPT solve of ``changed`` from ``previous``'s motion on
-    the same problem, that solve's audit)."""
+    """(the re-solve, the cold solve of ``changed`` from ``previous``'s motion on the same
+    problem by its scenario's method, that solve's audit)."""
     warm = predictor.resolve(changed, previous)
     info = warm.summary["solver"]
     relaxed = "relaxed" in (info["feet_contact_rows"], info["strength_rows"])
     problem = predictor.relaxed if relaxed else predictor
-    cold = problem.compiled.solve(initial=_motion(previous.best), **_numbers(changed))
+    cold = problem.compiled.solve(initial=_motion(previous.best), method=solve_method(changed),
+                                  **_numbers(changed))
     checks, _ = problem.audit(changed, cold, problem.compiled.arguments(**_numbers(changed))["p"])
     return warm, cold, all(c.ok or not c.applies for c in checks)
 

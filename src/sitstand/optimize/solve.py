@@ -42,10 +42,12 @@ from sitstand.optimize.nlp import RowKind
 from sitstand.trajectory.bspline import BSplineTrajectory, ClampedCubicBSpline
 
 SUCCESS = ("solved", "acceptable")
+METHODS = ("ipopt", "interior", "sqp")
 
 _IPOPT_STATUS = {
     "Solve_Succeeded": "solved",
     "SQP_Converged": "solved",  # not IPOPT's: the fast path of method="sqp"
+    "Interior_Converged": "solved",  # not IPOPT's: the fast path of method="interior"
     "Solved_To_Acceptable_Level": "acceptable",
     "Infeasible_Problem_Detected": "infeasible",
     "Restoration_Failed": "infeasible",
@@ -200,6 +202,7 @@ def solve(
     max_refinements: int = 3,
     seed: int | None = None,
     method: str = "ipopt",
+    cold: str = "ipopt",
 ) -> SolveResult:
     """Solve the built problem once.
 
@@ -218,23 +221,29 @@ def solve(
         refine: back off constraints that dip between samples and re-solve.
         max_refinements: at most this many re-solves.
         seed: recorded in the result (multistart).
-        method: ``"ipopt"``, or ``"sqp"``: the dense active-set SQP of
+        method: ``"ipopt"``; ``"interior"``: the dense interior point of
+            :mod:`sitstand.optimize.interior` first, and IPOPT from the same start where
+            it does not converge (cold solves: a multistart's starts); or ``"sqp"``: the
+            dense active-set SQP of
             :mod:`sitstand.optimize.sqp` (from ``initial``'s multipliers when
             ``warm_start``), and if it does not converge IPOPT: cold from ``initial``'s
             motion when ``warm_start`` (the reference a re-solve is held to), else from
             the same start. The result's ``extra["method"]`` says which answered the
             first solve. For re-solves next to a known optimum
             (:meth:`~sitstand.scenarios.predict.Predictor.resolve`). The back-off's
-            re-solves try the SQP with either method.
+            re-solves try the SQP with any method.
+        cold: the method of the SQP's fallback (``"ipopt"`` or ``"interior"``), the
+            cold solve from ``initial``'s motion.
 
     Raises:
         InputError: only for input that is wrong before solving.
     """
-    if method not in ("ipopt", "sqp"):
-        raise InputError(f"method: expected 'ipopt' or 'sqp', got {method!r}")
+    if method not in METHODS or cold not in ("ipopt", "interior"):
+        raise InputError(f"method, cold: expected one of {', '.join(METHODS)} and ipopt or "
+                         f"interior, got {method!r}, {cold!r}")
     t_start = time.perf_counter()
     args = compiled.arguments(parameters, boundary, duration)
-    evaluators = compiled.evaluators(args["p"]) if method == "sqp" else None
+    evaluators = compiled.evaluators(args["p"]) if method != "ipopt" else None
     answered_by = "ipopt"
     warm = warm_start and isinstance(initial, SolveResult)
     replay = initial.walk if warm else []
@@ -266,22 +275,35 @@ def solve(
             solver = compiled.warm_solver()
         t0 = time.perf_counter()
         try:
-            fast = _sqp_solution(evaluators, call, lam) if evaluators is not None else None
+            if evaluators is None:
+                fast = None
+            elif method == "interior" and not refinements and lam is None:
+                fast = _interior_solution(evaluators, call)
+            else:
+                fast = _sqp_solution(evaluators, call, lam)
             if fast is not None:
                 sol, stats = fast
+                by = method
             elif method == "sqp" and warm and not refinements:
-                # The fast path did not converge: the reference path, IPOPT from the
-                # previous answer's motion, cold, as a new solve from that motion runs
-                # (IPOPT warm-started from the previous optimum found another local
-                # optimum on 1 of 20 seeded subject changes, 1.2 % higher).
-                sol = compiled.solver(x0=initial_x(compiled, initial, args), p=args["p"],
-                                      lbx=args["lbx"], ubx=args["ubx"], lbg=lbg_k, ubg=ubg_k)
-                stats = compiled.solver.stats()
+                # The fast path did not converge: the reference path, a cold solve from
+                # the previous answer's motion by the ``cold`` method, as a new solve
+                # from that motion runs (IPOPT warm-started from the previous optimum
+                # found another local optimum on 1 of 20 seeded subject changes, 1.2 %
+                # higher).
+                cold_call = {**call, "x0": initial_x(compiled, initial, args)}
+                del cold_call["lam_x0"], cold_call["lam_g0"]
+                fallback = (_interior_solution(evaluators, cold_call) if cold == "interior"
+                            else None)
+                if fallback is not None:
+                    (sol, stats), by = fallback, "interior"
+                else:
+                    sol, by = compiled.solver(**cold_call), "ipopt"
+                    stats = compiled.solver.stats()
             else:
-                sol = solver(**call)
+                sol, by = solver(**call), "ipopt"
                 stats = solver.stats()
             if not refinements:
-                answered_by = "sqp" if fast is not None else "ipopt"
+                answered_by = by
         except Exception as error:  # an evaluation error, a solver crash: a failed result
             solve_time += time.perf_counter() - t0
             return _failed(compiled, x, args, f"failed: {error}".splitlines()[0], solve_time,
@@ -338,6 +360,30 @@ def _sqp_solution(
     sol = {"x": out.x, "f": out.f, "g": out.g, "lam_x": out.lam_x, "lam_g": out.lam_g}
     stats = {"iter_count": out.iterations, "return_status": "SQP_Converged",
              "iterations": {"inf_pr": [out.worst_violation], "inf_du": [out.stationarity]}}
+    return sol, stats
+
+
+def _interior_solution(
+    evaluators: Any, call: dict[str, Any]
+) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """The dense interior point's answer in IPOPT's shape (solution, stats), or None if
+    it did not converge (the caller then runs IPOPT from the same start)."""
+    from sitstand.optimize.interior import interior_point
+
+    bounds = {k: np.asarray(call[k], dtype=float) for k in ("lbx", "ubx", "lbg", "ubg")}
+    if np.any(bounds["lbg"] == bounds["ubg"]):
+        return None  # equality rows: not the interior point's (none in these problems)
+    try:
+        out = interior_point(evaluators, np.asarray(call["x0"], dtype=float), bounds)
+    except Exception:  # noqa: BLE001 - the fast path never decides a failure: IPOPT does
+        return None
+    if not out.converged:
+        return None
+    sol = {"x": out.x, "f": out.f, "g": out.g, "lam_x": out.lam_x, "lam_g": out.lam_g}
+    stats = {"iter_count": out.iterations, "return_status": "Interior_Converged",
+             "iterations": {"inf_pr": [float(_violations(out.g, bounds["lbg"],
+                                                          bounds["ubg"]).max(initial=0.0))],
+                            "inf_du": [out.kkt_error]}}
     return sol, stats
 
 
@@ -440,7 +486,7 @@ def _result(
     elif status == "violated_between_samples":
         message = f"{status}: {worst!r} violated by {v_dense:.3g} at t = {dense['time']:.3f} s"
     else:
-        solver_name = "" if return_status.startswith("SQP") else "IPOPT "
+        solver_name = "" if return_status.startswith(("SQP", "Interior")) else "IPOPT "
         message = f"{status}: {solver_name}{return_status}"
     terms = {}
     if len(compiled.integrand_names):

@@ -264,7 +264,7 @@ def structure_key(scenario: Scenario) -> str:
 
     The subject, the boundary values, a fixed duration, the torque capacities' values, a
     fixed ground point, stiffness or free length of the device, the centre of pressure's window, the
-    seed and the number of starts are parameters; all else is structure.
+    seed, the number of starts and the solver are parameters; all else is structure.
     """
     device = scenario.device
     if device is not None and device.ground_x_range_m is None:
@@ -285,6 +285,7 @@ def structure_key(scenario: Scenario) -> str:
         limits=replace(scenario.limits, torque_max={k: 0.0 for k in scenario.limits.torque_max}),
         cop_x_window_m=None,
         design_goal="min-effort",  # what `design` does with the scenario, not its problem
+        solver="auto",  # how it is solved, not what
         # a fixed duration is a number of every solve; a free one's bounds are structure
         duration_s=0.0 if scenario.duration_range_s is None else scenario.duration_s,
     )

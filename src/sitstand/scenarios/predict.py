@@ -180,9 +180,10 @@ class Predictor:
         one when its rows were verified inactive there), by the dense active-set SQP
         (:mod:`sitstand.optimize.sqp`, which carries the active set over), then the
         back-off's walk with the cold solve's rule (:mod:`sitstand.optimize.solve`). If
-        the SQP does not converge, IPOPT solves from ``previous``'s motion, cold: the
-        reference a re-solve is held to (the optimum a new solve from that motion
-        reaches). ``best.extra["method"]`` says which answered. The answer is audited
+        the SQP does not converge, the scenario's method (:func:`solve_method`: IPOPT, or
+        the dense interior point with IPOPT behind it) solves from ``previous``'s motion,
+        cold: the reference a re-solve is held to (the optimum a new solve from that
+        motion reaches). ``best.extra["method"]`` says which answered. The answer is audited
         and reported exactly as by :meth:`predict` (trajectory, summary, validity); if
         the relaxed problem's answer fails the audit, the full problem is solved once,
         from it. No multistart: a re-solve follows ``previous``'s local optimum (the
@@ -199,17 +200,18 @@ class Predictor:
         relaxed = "relaxed" in (info.get("feet_contact_rows"), info.get("strength_rows"))
         checks: list[Check] = []
         cop = None
+        cold = solve_method(scenario)
         if relaxed and self.relaxed is not None:
             best = self.relaxed.compiled.solve(initial=previous.best, warm_start=True,
-                                               method="sqp", **numbers)
+                                               method="sqp", cold=cold, **numbers)
             checks, cop = self.relaxed.audit(scenario, best)
             rows = "relaxed"
             if not (best.success and checks and verdict(checks) is None):
                 rows = "imposed"  # the rows bind now: the full problem, from the new motion
-                best = self.compiled.solve(initial=_motion(best), **numbers)
+                best = self.compiled.solve(initial=_motion(best), method=cold, **numbers)
         else:
             best = self.compiled.solve(initial=previous.best, warm_start=True, method="sqp",
-                                       **numbers)
+                                       cold=cold, **numbers)
             rows = "imposed" if self.relaxed is not None else "none"
         best.extra["start"] = "warm: the previous prediction"
         if rows != "relaxed":
@@ -271,7 +273,7 @@ class Predictor:
             seeded = random_starts(compiled, n_starts - 1, sc.seed, args=args)
             jobs += [(k, x0, None) for k, x0 in enumerate(seeded)]
         jobs += [(None, initial_x(compiled, motion, args), label) for label, motion in others]
-        return solve_starts(compiled, jobs, processes, **numbers)[0]
+        return solve_starts(compiled, jobs, processes, method=solve_method(sc), **numbers)[0]
 
     def evaluate(self, prediction: Prediction, s: np.ndarray) -> dict[str, Any]:
         """A prediction's solved motion and every signal at normalised times ``s``.
@@ -335,6 +337,22 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
         "boundary": _boundary(sc),
         "duration": _duration(sc) if sc.duration_range_s else sc.duration_s,
     }
+
+
+def solve_method(sc: Scenario) -> str:
+    """How ``sc``'s starts are solved (``Scenario.solver``, the ``method`` of
+    :func:`~sitstand.optimize.solve.solve`).
+
+    ``"auto"`` is the dense interior point (:mod:`sitstand.optimize.interior`; IPOPT
+    where it does not converge) for the six-bar, where IPOPT's iterations are 13-17 ms on
+    1 800 rows, and IPOPT for the other models: the unaided rise's IPOPT solves of 10-20
+    iterations (about 1 ms each) are faster than the interior point's, and from the
+    armrests' default start the interior point reached another local optimum (7 606
+    against IPOPT's 7 058, the relaxed problem). Measured in ``docs/speed.md``.
+    """
+    if sc.solver != "auto":
+        return sc.solver
+    return "interior" if sc.model == "human-device" else "ipopt"
 
 
 def _start_name(result: SolveResult) -> str:
@@ -669,6 +687,7 @@ def _summary(
             "status": best.status,
             "message": best.message,
             "iterations": int(best.iterations),
+            "method": str(best.extra.get("method", "ipopt")),
             "solve_time_s": float(best.solve_time_s),
             "build_time_s": float(build_time),
             "wall_time_s": float(wall),

@@ -27,6 +27,8 @@ from sitstand.io.inputs import MAX_DURATION_S, MAX_SAMPLES, MAX_SEGMENTS, MAX_ST
 HUMAN_JOINTS = ("ankle", "knee", "hip")
 DEVICE_FORCE_MODES = ("free", "push", "spring")
 FEET_MODES = ("contact", "pin")
+SOLVERS = ("auto", "interior", "ipopt")
+"""How a scenario's starts are solved (``Scenario.solver``)."""
 DESIGN_GOALS = ("min-effort", "no-joint-higher", "within-capacity")
 """What ``sitstand design`` designs the device for (:mod:`sitstand.scenarios.goals`)."""
 
@@ -193,6 +195,10 @@ class Scenario:
         feet_friction_mu: the feet's friction coefficient (|F_x| ≤ μ F_y).
         device: the device, for ``human-device``.
         starts: multistart count; ``seed`` seeds the random starts.
+        solver: how each start is solved: ``"ipopt"`` (the reference), ``"interior"``
+            (the dense interior point first, IPOPT where it does not converge:
+            :mod:`sitstand.optimize.interior`) or ``"auto"`` (default: the interior
+            point for the six-bar, IPOPT for the other models; see ``docs/speed.md``).
         design_goal: what ``sitstand design`` designs the device for (``[design] goal``;
             :mod:`sitstand.scenarios.goals`); not part of a prediction.
     """
@@ -221,6 +227,7 @@ class Scenario:
     feet_friction_mu: float = FEET_FRICTION_MU
     design_goal: str = "min-effort"
     assist: Assist | None = None
+    solver: str = "auto"
 
     def with_subject(self, subject: Subject) -> Scenario:
         return replace(self, subject=subject)
@@ -271,6 +278,7 @@ FILE_KEYS: dict[str, str] = {
     "device.rod_mass_kg": "float",
     "starts": "int",
     "seed": "int",
+    "solver": "str",
     "feet": "str",
     "design.goal": "str",
     "assist": "assist",
@@ -514,6 +522,9 @@ def parse_scenario(
     c = data.get("constraints", {})
     inputs.table(c, f"{s}: constraints")
     inputs.known(c, file_keys("constraints"), f"{s}: constraints")
+    solver = data.get("solver", "auto")
+    if solver not in SOLVERS:
+        raise InputError(f"{s}: solver: must be one of {', '.join(SOLVERS)}, got {solver!r}")
     feet = data.get("feet", "contact")
     if feet not in FEET_MODES:
         raise InputError(f"{s}: feet: must be one of {', '.join(FEET_MODES)}, got {feet!r}")
@@ -597,6 +608,7 @@ def parse_scenario(
         feet_friction_mu=feet_mu,
         design_goal=goal,
         assist=assist,
+        solver=solver,
     )
     check_scenario(scenario, s)
     return scenario

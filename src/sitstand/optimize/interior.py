@@ -1,0 +1,346 @@
+"""A dense primal-dual interior point for small NLPs with many rows (the fast cold path).
+
+Why not IPOPT alone: these problems have tens of variables and thousands of rows (the
+aided-spring rise: 48 variables, 1 800 rows). IPOPT factorises the sparse KKT system of
+every row and slack (3 648 unknowns) with MUMPS, and on this problem's indefinite
+Hessian it refactorises several times an iteration to correct the inertia (38 of 63
+iterations of the aided-spring solve): 13–17 ms an iteration, of which the exact
+Hessian is 2.3 ms. Here the rows' slacks and multipliers are eliminated (each row is a
+diagonal term), which leaves one dense n × n system,
+
+    (W + Σₓ + Aᵀ Σ_s A) dx = r,
+
+formed by one (m × n)ᵀ(m × n) product and factorised by Cholesky (48 × 48: microseconds),
+so an inertia correction costs almost nothing.
+
+The method is IPOPT's, simplified (Wächter & Biegler, *Math. Program.* 106, 2006):
+
+- the problem ``min f(x)  s.t.  lbx ≤ x ≤ ubx,  lbg ≤ g(x) ≤ ubg``, scaled as IPOPT's
+  gradient-based scaling does (the objective and each row so that its gradient at the
+  start is at most 100), its bounds relaxed by 1e-8 relative (IPOPT's
+  ``bound_relax_factor``); each row gets a slack s, ``g(x) − s = 0``, and every finite
+  bound of x and s a logarithmic barrier with weight μ;
+- primal-dual Newton steps on the barrier problem's optimality conditions, the bound
+  multipliers and the slacks eliminated (above); where the condensed matrix is not
+  positive definite, δI is added (IPOPT's rule: 1e-4 first, then ×100, then ×8; a
+  third of the last δ to start the next iteration);
+- the fraction-to-the-boundary rule (τ = max(0.99, 1 − μ)) for primal and dual steps;
+- a filter line search on (infeasibility, barrier objective) with IPOPT's switching
+  and Armijo conditions; no second-order corrections, no restoration phase;
+- the monotone barrier update (μ ← min(0.2 μ, μ^1.5) when the barrier problem is
+  solved to 10 μ), down until the barrier's gap (about μ per bound) is below 1e-10 of
+  the scaled objective: stopping at IPOPT's floor (1e-9) left the objective 1e-6–1e-5
+  above IPOPT's where the start's gradient made the scaling small;
+- converged when the scaled KKT error (IPOPT's, with its s_d and s_c) is below
+  ``tol``.
+
+It has no restoration phase: from a start far from feasible (the random starts of a
+multistart) its steps can shrink to nothing. It then says so (``converged = False``,
+after ``stall`` short steps in a row or a failed line search) and the caller solves
+with IPOPT from the same start (:func:`sitstand.optimize.solve.solve`): a fast path,
+never the only one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+_RELAX = 1e-8  # IPOPT's bound_relax_factor
+_PUSH = 1e-2  # IPOPT's bound_push and bound_frac
+
+
+@dataclass(frozen=True)
+class InteriorOptions:
+    """Stopping rules (defaults: IPOPT's where it has one).
+
+    Attributes:
+        tol: the scaled KKT error to stop at (IPOPT's ``tol``).
+        max_iter: iterations before giving up.
+        mu_init: the first barrier weight (IPOPT's ``mu_init``).
+        mu_min: the barrier weight's floor, unless the gap rule asks for less.
+        gap: the barrier's gap to reach, relative to the scaled objective.
+        stall: give up after this many steps in a row shorter than ``short_step``.
+        short_step: a step length (fraction of the Newton step) that counts as short.
+    """
+
+    tol: float = 1e-8
+    max_iter: int = 300
+    mu_init: float = 0.1
+    mu_min: float = 1e-11
+    gap: float = 1e-10
+    stall: int = 8
+    short_step: float = 1e-3
+
+
+@dataclass
+class InteriorOutcome:
+    """Where the interior point stopped (CasADi's signs for the multipliers: positive at
+    an active upper bound)."""
+
+    converged: bool
+    message: str
+    x: np.ndarray  # (n,)
+    lam_x: np.ndarray  # (n,)
+    lam_g: np.ndarray  # (m,)
+    f: float
+    g: np.ndarray  # (m,)
+    iterations: int
+    factorizations: int
+    kkt_error: float  # the scaled KKT error at x (μ = 0)
+
+
+def _pushed(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """v moved inside [lo, hi] by IPOPT's bound push (1e-2 relative, at most half the
+    range)."""
+    both = np.isfinite(lo) & np.isfinite(hi)
+    half = np.where(both, 0.5 * (hi - lo), np.inf)
+    low_push = np.minimum(np.where(np.isfinite(lo), _PUSH * np.maximum(1, np.abs(lo)), 0), half)
+    high_push = np.minimum(np.where(np.isfinite(hi), _PUSH * np.maximum(1, np.abs(hi)), 0), half)
+    v = np.where(np.isfinite(lo), np.maximum(v, lo + low_push), v)
+    return np.where(np.isfinite(hi), np.minimum(v, hi - high_push), v)
+
+
+def _relaxed(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return lo - _RELAX * np.maximum(1, np.abs(lo)), hi + _RELAX * np.maximum(1, np.abs(hi))
+
+
+def _longest(v: np.ndarray, dv: np.ndarray, tau: float) -> float:
+    """The largest α ≤ 1 with v + α dv ≥ (1 − τ) v (v > 0)."""
+    shrinking = dv < 0
+    if not shrinking.any():
+        return 1.0
+    return min(1.0, float(np.min(-tau * v[shrinking] / dv[shrinking])))
+
+
+class _Barrier:
+    """Variables w with log barriers on their finite bounds, and the bounds' multipliers.
+
+    ``w`` (k,), ``lo``/``hi`` (k,) (±inf where unbounded), ``zl``/``zu`` (k,) ≥ 0.
+    """
+
+    def __init__(self, w: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.w, self.lo, self.hi = w, lo, hi
+        self.has_lo, self.has_hi = np.isfinite(lo), np.isfinite(hi)
+        self.zl = self.has_lo.astype(float)  # IPOPT's bound_mult_init_val = 1
+        self.zu = self.has_hi.astype(float)
+        self.count = int(self.has_lo.sum() + self.has_hi.sum())
+
+    def gaps(self, w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        w = self.w if w is None else w
+        return np.where(self.has_lo, w - self.lo, 1.0), np.where(self.has_hi, self.hi - w, 1.0)
+
+    def sigma(self) -> np.ndarray:
+        """The barrier's primal-dual Hessian, diagonal (k,)."""
+        low, high = self.gaps()
+        return np.where(self.has_lo, self.zl / low, 0) + np.where(self.has_hi, self.zu / high, 0)
+
+    def gradient(self, mu: float) -> np.ndarray:
+        low, high = self.gaps()
+        return -np.where(self.has_lo, mu / low, 0) + np.where(self.has_hi, mu / high, 0)
+
+    def value(self, mu: float, w: np.ndarray) -> float:
+        """−μ Σ log(gaps) at w (inf outside the bounds)."""
+        low, high = self.gaps(w)
+        if np.any(low[self.has_lo] <= 0) or np.any(high[self.has_hi] <= 0):
+            return np.inf
+        return float(-mu * (np.log(low[self.has_lo]).sum() + np.log(high[self.has_hi]).sum()))
+
+    def dual_steps(self, mu: float, dw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        low, high = self.gaps()
+        dzl = np.where(self.has_lo, mu / low - self.zl - self.zl / low * dw, 0)
+        dzu = np.where(self.has_hi, mu / high - self.zu + self.zu / high * dw, 0)
+        return dzl, dzu
+
+    def longest_primal(self, dw: np.ndarray, tau: float) -> float:
+        low, high = self.gaps()
+        return min(_longest(low[self.has_lo], dw[self.has_lo], tau),
+                   _longest(high[self.has_hi], -dw[self.has_hi], tau))
+
+    def longest_dual(self, dzl: np.ndarray, dzu: np.ndarray, tau: float) -> float:
+        return min(_longest(self.zl[self.has_lo], dzl[self.has_lo], tau),
+                   _longest(self.zu[self.has_hi], dzu[self.has_hi], tau))
+
+    def complementarity(self, mu: float) -> np.ndarray:
+        low, high = self.gaps()
+        return np.concatenate([(low * self.zl - mu)[self.has_lo],
+                               (high * self.zu - mu)[self.has_hi]])
+
+    def keep_near_central(self, mu: float, kappa: float = 1e10) -> None:
+        """IPOPT's κ_Σ safeguard: each multiplier within [μ/(κ gap), κ μ/gap]."""
+        low, high = self.gaps()
+        self.zl = np.where(self.has_lo, np.clip(self.zl, mu / (kappa * low), kappa * mu / low), 0)
+        self.zu = np.where(self.has_hi, np.clip(self.zu, mu / (kappa * high), kappa * mu / high),
+                           0)
+
+
+_BLAS: Any = None  # threadpoolctl's controller, made on first use (it scans the libraries)
+
+
+def interior_point(
+    ev: Any,
+    x0: np.ndarray,
+    bounds: dict[str, np.ndarray],
+    options: InteriorOptions = InteriorOptions(),
+) -> InteriorOutcome:
+    """Solve from x0; see the module docstring.
+
+    The dense algebra runs on one BLAS thread: OpenBLAS's two threads took 1.25 ms for
+    the (1800 × 48)ᵀ(1800 × 48) product on an idle machine and 14–27 ms with the other
+    core busy (a multistart's other worker), one thread 0.33–0.8 ms.
+
+    Args:
+        ev: the problem's :class:`~sitstand.optimize.sqp.NlpEvaluators` at its parameters.
+        x0: (n,) start (clipped into the bounds, then pushed inside them).
+        bounds: ``lbx``, ``ubx`` (n,), ``lbg``, ``ubg`` (m,). Rows with equal bounds are
+            not supported (the problems here have none): ValueError.
+    """
+    global _BLAS
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    with _BLAS.limit(limits=1, user_api="blas"):
+        return _interior_point(ev, x0, bounds, options)
+
+
+def _interior_point(
+    ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray], options: InteriorOptions
+) -> InteriorOutcome:
+    lbx, ubx, lbg, ubg = (np.asarray(bounds[k], dtype=float) for k in ("lbx", "ubx", "lbg", "ubg"))
+    if np.any(lbg == ubg):
+        raise ValueError("interior_point: equality rows are not supported")
+    n = len(lbx)
+    fixed = lbx == ubx
+    x = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
+    f, grad, g, J = ev.first_order(x)
+    # IPOPT's gradient-based scaling, from the start
+    sf = min(1.0, 100.0 / max(float(np.abs(grad).max(initial=0.0)), 1e-300))
+    dg = np.minimum(1.0, 100.0 / np.maximum(np.abs(J).max(axis=1, initial=0.0), 1e-300))
+    lx, ux = _relaxed(np.where(fixed, -np.inf, lbx), np.where(fixed, np.inf, ubx))
+    ls, us = _relaxed(dg * lbg, dg * ubg)
+    x = np.where(fixed, x, _pushed(x, lx, ux))
+    f, grad, g, J = ev.first_order(x)
+    F, gF, G, A = sf * f, sf * grad, dg * g, dg[:, None] * J
+    X = _Barrier(x, lx, ux)
+    S = _Barrier(_pushed(G, ls, us), ls, us)
+    y = np.zeros(len(G))  # the multipliers of g(x) − s = 0 (scaled)
+    n_bounds = X.count + S.count
+    mu = options.mu_init
+    delta_last = 0.0
+    factorizations = 0
+    short_steps = 0
+    filter_: list[tuple[float, float]] = []
+    theta_max = theta_min = 0.0
+    new_mu = True
+
+    def kkt_error(mu_t: float) -> float:
+        rx = gF + A.T @ y - X.zl + X.zu
+        rx[fixed] = 0.0
+        rs = -y - S.zl + S.zu
+        multipliers = (np.abs(y).sum() + X.zl.sum() + X.zu.sum() + S.zl.sum() + S.zu.sum())
+        bound_multipliers = X.zl.sum() + X.zu.sum() + S.zl.sum() + S.zu.sum()
+        s_d = max(100.0, multipliers / max(len(y) + n_bounds, 1)) / 100.0
+        s_c = max(100.0, bound_multipliers / max(n_bounds, 1)) / 100.0
+        complementarity = np.concatenate([X.complementarity(mu_t), S.complementarity(mu_t)])
+        return max(max(np.abs(rx).max(initial=0.0), np.abs(rs).max(initial=0.0)) / s_d,
+                   float(np.abs(G - S.w).max(initial=0.0)),
+                   np.abs(complementarity).max(initial=0.0) / s_c)
+
+    def barrier_and_infeasibility(xv: np.ndarray, sv: np.ndarray, Fv: float,
+                                  Gv: np.ndarray) -> tuple[float, float]:
+        return (Fv + X.value(mu, xv) + S.value(mu, sv), float(np.abs(Gv - sv).sum()))
+
+    def outcome(converged: bool, message: str, iterations: int) -> InteriorOutcome:
+        return InteriorOutcome(converged, message, X.w.copy(), (X.zu - X.zl) / sf,
+                               y * dg / sf, float(f), np.asarray(g, dtype=float).copy(),
+                               iterations, factorizations, kkt_error(0.0))
+
+    for iteration in range(options.max_iter):
+        floor = max(1e-16, min(options.mu_min, options.gap * abs(F) / max(n_bounds, 1)))
+        while mu > floor and kkt_error(mu) <= 10.0 * mu:
+            mu = max(floor, min(0.2 * mu, mu**1.5))
+            new_mu = True
+        if mu <= 10.0 * floor and kkt_error(0.0) <= options.tol:
+            return outcome(True, "converged", iteration)
+        # The Newton step, the slacks and bound multipliers eliminated.
+        sigma_x, sigma_s = X.sigma(), S.sigma()
+        W = sf * ev.lagrangian_hessian(X.w, y * dg / sf)
+        bx = gF + X.gradient(mu)
+        bs = S.gradient(mu)
+        residual = G - S.w
+        q = y - bs  # −dy + Σ_s ds = q  (the slacks' rows)
+        K = W + np.diag(sigma_x) + (A.T * sigma_s) @ A
+        rhs = -(bx + A.T @ y) - A.T @ (sigma_s * residual - q)
+        K[fixed, :] = 0.0
+        K[:, fixed] = 0.0
+        K[fixed, fixed] = 1.0
+        rhs[fixed] = 0.0
+        delta = delta_last / 3.0 if delta_last > 0 else 0.0
+        while True:
+            try:
+                factor = scipy.linalg.cho_factor(K + delta * np.eye(n), lower=True,
+                                                 check_finite=False)
+                factorizations += 1
+                break
+            except np.linalg.LinAlgError:
+                factorizations += 1
+                delta = 1e-4 if delta == 0 else delta * (100.0 if delta_last == 0 else 8.0)
+                if delta > 1e40:
+                    return outcome(False, "no positive definite correction", iteration)
+        delta_last = delta
+        dx = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
+        dx[fixed] = 0.0
+        ds = A @ dx + residual
+        dy = sigma_s * ds - q
+        dz_x, dz_s = X.dual_steps(mu, dx), S.dual_steps(mu, ds)
+        tau = max(0.99, 1.0 - mu)
+        alpha = min(X.longest_primal(dx, tau), S.longest_primal(ds, tau))
+        alpha_dual = min(X.longest_dual(*dz_x, tau), S.longest_dual(*dz_s, tau))
+        # The filter line search.
+        phi, theta = barrier_and_infeasibility(X.w, S.w, F, G)
+        slope = float(bx @ dx + bs @ ds)
+        if new_mu:  # IPOPT resets the filter when μ changes
+            filter_ = []
+            theta_max = 1e4 * max(1.0, theta)
+            theta_min = 1e-4 * max(1.0, theta)
+            new_mu = False
+        accepted = f_type = False
+        while alpha > 1e-14:
+            x_t, s_t = X.w + alpha * dx, S.w + alpha * ds
+            try:
+                f_t, g_t = ev.f_g(x_t)
+            except RuntimeError:  # an evaluation error (a loop that does not close)
+                f_t, g_t = np.nan, None
+            if g_t is not None and np.isfinite(f_t) and np.all(np.isfinite(g_t)):
+                phi_t, theta_t = barrier_and_infeasibility(x_t, s_t, sf * f_t, dg * g_t)
+                if (np.isfinite(phi_t) and theta_t <= theta_max
+                        and not any(theta_t >= a and phi_t >= b for a, b in filter_)):
+                    switching = slope < 0 and alpha * (-slope) ** 2.3 > theta**1.1
+                    f_type = theta <= theta_min and switching
+                    if f_type:
+                        accepted = phi_t <= phi + 1e-4 * alpha * slope
+                    else:
+                        accepted = theta_t <= (1 - 1e-5) * theta or phi_t <= phi - 1e-5 * theta
+                if accepted:
+                    break
+            alpha *= 0.5
+        if not accepted:
+            return outcome(False, "line search failed", iteration)
+        if not f_type:
+            filter_.append(((1 - 1e-5) * theta, phi - 1e-5 * theta))
+        short_steps = short_steps + 1 if alpha < options.short_step else 0
+        if short_steps >= options.stall:
+            return outcome(False, "stalled (short steps)", iteration)
+        X.w, S.w = x_t, s_t
+        y = y + alpha * dy
+        for block, (dzl, dzu) in ((X, dz_x), (S, dz_s)):
+            block.zl = block.zl + alpha_dual * dzl
+            block.zu = block.zu + alpha_dual * dzu
+            block.keep_near_central(mu)
+        f, grad, g, J = ev.first_order(X.w)
+        F, gF, G, A = sf * f, sf * grad, dg * g, dg[:, None] * J
+    return outcome(False, "maximum iterations", options.max_iter)

@@ -1,0 +1,156 @@
+"""The dense interior point of cold solves (:mod:`sitstand.optimize.interior`).
+
+Checked against IPOPT on a closed-form problem (a disc, an indefinite Lagrangian Hessian
+at the start, a fixed variable), against IPOPT on the aided-spring rise from its default
+start (the same optimum), by the first-order conditions with its own multipliers, and its
+fallback: a run that does not converge hands over to IPOPT from the same start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from sitstand.optimize.interior import InteriorOptions, interior_point
+from sitstand.optimize.solve import initial_x
+from sitstand.optimize.sqp import NlpEvaluators
+from sitstand.scenarios.predict import _numbers, prepare, solve_method
+from sitstand.scenarios.scenario import load_scenario
+
+
+def _disc():
+    """min (x − a)² + (y − b)² − 0.5·x·y + (z − 1)²  s.t.  x² + y² ≤ 1,  −1 ≤ x − y ≤ 3,
+    x ≥ 0, z fixed at 0.25 (p = (a, b))."""
+    x = ca.SX.sym("x", 3)
+    p = ca.SX.sym("p", 2)
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", 2)
+    f = ca.sumsqr(x[:2] - p) - 0.5 * x[0] * x[1] + (x[2] - 1) ** 2
+    g = ca.vertcat(ca.sumsqr(x[:2]), x[0] - x[1])
+    H = ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0])
+    ev = NlpEvaluators.of_functions(
+        ca.Function("v", [x, p], [f, g]), ca.Function("gf", [x, p], [f, ca.gradient(f, x)]),
+        ca.Function("jg", [x, p], [g, ca.jacobian(g, x)]),
+        ca.Function("h", [x, p, lam_f, lam_g], [H]), [2.0, 1.0],
+    )
+    bounds = {"lbx": np.array([0.0, -np.inf, 0.25]), "ubx": np.array([np.inf, np.inf, 0.25]),
+              "lbg": np.array([-np.inf, -1.0]), "ubg": np.array([1.0, 3.0])}
+    reference = ca.nlpsol("s", "ipopt", {"x": x, "f": ca.substitute(f, p, ca.DM([2.0, 1.0])),
+                                         "g": g},
+                          {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12},
+                           "print_time": False})
+    return ev, bounds, reference
+
+
+def test_interior_point_matches_ipopt_on_a_disc():
+    ev, bounds, reference = _disc()
+    start = np.array([0.1, -0.9, 0.25])
+    out = interior_point(ev, start, bounds)
+    assert out.converged, out.message
+    ref = reference(x0=start, **bounds)
+    np.testing.assert_allclose(out.x, np.asarray(ref["x"]).ravel(), atol=1e-7)
+    np.testing.assert_allclose(out.lam_g, np.asarray(ref["lam_g"]).ravel(), atol=1e-6)
+    # First-order conditions with its own multipliers (z's bound multiplier carries
+    # its gradient: z is fixed), and the disc's edge active.
+    _, grad, g, J = ev.first_order(out.x)
+    stationarity = grad + J.T @ out.lam_g
+    assert np.abs(stationarity[:2] + out.lam_x[:2]).max() < 1e-6
+    assert out.x[2] == 0.25
+    assert g[0] == pytest.approx(1.0, abs=1e-7)
+    assert out.lam_g[1] == pytest.approx(0.0, abs=1e-8)  # x − y inside its range
+
+
+def test_interior_point_that_cannot_progress_says_so():
+    ev, bounds, _ = _disc()
+    out = interior_point(ev, np.array([0.1, -0.9, 0.25]), bounds, InteriorOptions(max_iter=2))
+    assert not out.converged
+    assert out.message == "maximum iterations"
+    with pytest.raises(ValueError, match="equality rows"):
+        interior_point(ev, np.zeros(3), {**bounds, "lbg": np.array([1.0, -1.0])})
+
+
+@pytest.fixture(scope="module")
+def spring_relaxed():
+    return prepare(load_scenario("aided-spring")).relaxed.compiled
+
+
+def test_interior_point_reaches_ipopts_optimum_on_the_spring_rise(spring_relaxed):
+    compiled = spring_relaxed
+    args = compiled.arguments()
+    x0 = initial_x(compiled, None, args)
+    ev = compiled.evaluators(args["p"])
+    bounds = {k: args[k] for k in ("lbx", "ubx", "lbg", "ubg")}
+    out = interior_point(ev, x0, bounds)
+    assert out.converged, out.message
+    reference = compiled.solve(initial=x0, refine=False)
+    assert out.f == pytest.approx(reference.objective, rel=1e-7)
+    # the rows hold to IPOPT's bound relaxation (1e-8 of the bound, at least 1e-8)
+    below = np.maximum(bounds["lbg"] - out.g, 0.0) / np.maximum(1.0, np.abs(bounds["lbg"]))
+    above = np.maximum(out.g - bounds["ubg"], 0.0) / np.maximum(1.0, np.abs(bounds["ubg"]))
+    assert max(below.max(), above.max()) <= 1.01e-8
+    # the same active rows as IPOPT's
+    active = np.abs(out.lam_g) > 1e-6 * np.abs(out.lam_g).max()
+    ref_active = np.abs(reference.lam_g) > 1e-6 * np.abs(reference.lam_g).max()
+    assert np.array_equal(active, ref_active)
+
+
+def test_solve_with_the_interior_method_and_its_fallback(spring_relaxed, monkeypatch):
+    compiled = spring_relaxed
+    fast = compiled.solve(method="interior")
+    reference = compiled.solve()
+    assert fast.extra["method"] == "interior"
+    assert fast.status == reference.status == "solved"
+    assert fast.objective == pytest.approx(reference.objective, rel=1e-6)
+    assert fast.refinements == reference.refinements
+    import sitstand.optimize.interior as interior
+
+    original = interior.interior_point
+
+    def never(ev, x0, bounds, options=None):
+        out = original(ev, x0, bounds, InteriorOptions(max_iter=1))
+        assert not out.converged
+        return out
+
+    monkeypatch.setattr(interior, "interior_point", never)
+    fallback = compiled.solve(method="interior")
+    assert fallback.extra["method"] == "ipopt"
+    assert fallback.objective == pytest.approx(reference.objective, rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["aided", "aided-spring"])
+def test_the_interior_method_equals_ipopt_on_the_six_bar_presets(name):
+    """Issue 14: the fast cold path against the IPOPT reference, the whole prediction
+    (relaxed problem, audit, full problem where the feet's rows bind): objective to 1e-6
+    and the same validity verdict."""
+    sc = replace(load_scenario(name), starts=1)
+    predictor = prepare(sc)
+    assert solve_method(sc) == "interior"
+    fast = predictor.predict(processes=1)
+    reference = predictor.predict(replace(sc, solver="ipopt"), processes=1)
+    assert fast.summary["solver"]["method"] == "interior"
+    assert reference.summary["solver"]["method"] == "ipopt"
+    assert fast.best.objective == pytest.approx(reference.best.objective, rel=1e-6)
+    assert fast.success == reference.success
+    assert fast.summary["first_failed_check"] == reference.summary["first_failed_check"]
+
+
+def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
+    """Twenty seeded subjects around the spring device's (mass ±20 %, stature ±7 %), each
+    solved from the default start by both, on the relaxed problem: the same optimum."""
+    compiled = spring_relaxed
+    sc = load_scenario("aided-spring")
+    rng = np.random.default_rng(20)
+    answered = 0
+    for k in range(20):
+        s = sc.subject
+        subject = replace(s, mass_kg=s.mass_kg * rng.uniform(0.8, 1.2),
+                          height_m=s.height_m * rng.uniform(0.93, 1.07))
+        numbers = _numbers(sc.with_subject(subject))
+        fast = compiled.solve(method="interior", refine=False, **numbers)
+        reference = compiled.solve(refine=False, **numbers)
+        assert fast.objective == pytest.approx(reference.objective, rel=1e-6), k
+        assert fast.status == reference.status, k
+        answered += fast.extra["method"] == "interior"
+    assert answered >= 18
