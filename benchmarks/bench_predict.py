@@ -22,13 +22,16 @@ from sitstand.scenarios.predict import prepare
 from sitstand.scenarios.scenario import Scenario, load_scenario
 
 
-def _median_solve(scenario: Scenario, repeats: int) -> tuple[float, float, SolveResult]:
+def _median_solve(scenario: Scenario, repeats: int,
+                  method: str = "ipopt") -> tuple[float, float, SolveResult]:
+    """The full problem's solve from the default start, median of ``repeats``, by
+    ``method`` (``solve``'s); its build time; the last result."""
     start = time.perf_counter()
     predictor = prepare(scenario)
     build = time.perf_counter() - start
     times = []
     for _ in range(repeats):
-        result = predictor.compiled.solve()
+        result = predictor.compiled.solve(method=method)
         times.append(result.solve_time_s)
     return statistics.median(times), build, result
 
@@ -100,6 +103,14 @@ def run() -> list[tuple[str, float, str]]:
         rows.append((f"{name}: target", target, "ms"))
         rows.append((f"{name}: build (compiled-C cache as it is)", build, "s"))
     for name in ("aided", "aided-spring"):
+        # The default path of the six-bar (scenario solver "auto"): the dense interior
+        # point, IPOPT where it does not converge; the same optimum (to 1e-6).
+        median, _, result = _median_solve(load_scenario(name), 7, "interior")
+        rows.append((f"{name}: one solve by the dense interior point, median "
+                     f"({result.iterations} iterations, answered by "
+                     f"{result.extra['method']})", median * 1e3, "ms"))
+        rows.append((f"{name}: the interior point's objective against IPOPT's",
+                     abs(result.objective / objectives[name] - 1.0), "rel"))
         rows += _floor(name, 5)
         # Fewer constraint rows: cheaper iterations, at the price of a larger back-off.
         strided = replace(load_scenario(name), constraint_stride=4)

@@ -21,7 +21,7 @@ import statistics
 import time
 from dataclasses import replace
 
-from sitstand.scenarios.predict import _motion, _numbers, prepare
+from sitstand.scenarios.predict import _motion, _numbers, prepare, solve_method
 from sitstand.scenarios.scenario import load_scenario
 
 
@@ -59,7 +59,9 @@ def _measure(sc):
         start = time.perf_counter()
         c = predictor.predict(changed, starts=1, processes=1)
         cold.append(time.perf_counter() - start)
-        alike = problem.compiled.solve(initial=_motion(nominal.best), **_numbers(changed))
+        # like with like: the cold solve from the same motion, by the scenario's method
+        alike = problem.compiled.solve(initial=_motion(nominal.best),
+                                       method=solve_method(changed), **_numbers(changed))
         same += int(_equal(p.best.objective, alike.objective))
         best += int(_equal(p.best.objective, c.best.objective))
     return (statistics.median(warm), statistics.median(cold),

@@ -90,10 +90,12 @@ def test_interior_point_reaches_ipopts_optimum_on_the_spring_rise(spring_relaxed
     below = np.maximum(bounds["lbg"] - out.g, 0.0) / np.maximum(1.0, np.abs(bounds["lbg"]))
     above = np.maximum(out.g - bounds["ubg"], 0.0) / np.maximum(1.0, np.abs(bounds["ubg"]))
     assert max(below.max(), above.max()) <= 1.01e-8
-    # the same active rows as IPOPT's
-    active = np.abs(out.lam_g) > 1e-6 * np.abs(out.lam_g).max()
-    ref_active = np.abs(reference.lam_g) > 1e-6 * np.abs(reference.lam_g).max()
+    # the same active rows as IPOPT's (multipliers above 1e-3 of the largest; an
+    # interior point's inactive rows keep multipliers of about μ/slack)
+    active = np.abs(out.lam_g) > 1e-3 * np.abs(out.lam_g).max()
+    ref_active = np.abs(reference.lam_g) > 1e-3 * np.abs(reference.lam_g).max()
     assert np.array_equal(active, ref_active)
+    np.testing.assert_allclose(out.lam_g, reference.lam_g, atol=1e-3 * np.abs(out.lam_g).max())
 
 
 def test_solve_with_the_interior_method_and_its_fallback(spring_relaxed, monkeypatch):

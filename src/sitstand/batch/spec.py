@@ -113,6 +113,7 @@ NOT_SWEPT = {
     "model",  # the model's structure: vary the key "scenario" instead
     "feet",
     "design.goal",  # what `sitstand design` designs for; a sweep predicts
+    "solver",  # how each case is solved, not an input of it (set it in the scenario file)
     # Not offered by sweeps (yet; docs/sweeps.md lists the keys). Taking one out of this
     # set makes it a sweep key, checked by the scenario's own validation.
     "constraint_stride",

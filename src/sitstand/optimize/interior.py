@@ -69,7 +69,7 @@ class InteriorOptions:
 
     tol: float = 1e-8
     max_iter: int = 300
-    mu_init: float = 0.1
+    mu_init: float = 0.01
     mu_min: float = 1e-11
     gap: float = 1e-10
     stall: int = 8
