@@ -13,7 +13,13 @@ Typical use::
     compiled = build(problem, jit=True)        # once per structure
     result = compiled.solve()                  # SolveResult: status, objective, …
     other = compiled.solve(parameters=p2)      # another subject, no rebuild
+    fast = compiled.solve(method="interior")   # the dense interior point, IPOPT behind it
     runs = multistart(compiled, starts=20)     # best and distinct local optima
+
+IPOPT is the reference solver; :mod:`sitstand.optimize.interior` (a dense interior point
+for many rows and few variables) and :mod:`sitstand.optimize.sqp` (a dense active-set
+SQP for re-solves next to an optimum) are fast paths that hand over to IPOPT where they
+do not converge.
 """
 
 from sitstand.optimize.constraints import (

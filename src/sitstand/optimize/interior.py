@@ -28,9 +28,13 @@ The method is IPOPT's, simplified (Wächter & Biegler, *Math. Program.* 106, 200
 - a filter line search on (infeasibility, barrier objective) with IPOPT's switching
   and Armijo conditions; no second-order corrections, no restoration phase;
 - the monotone barrier update (μ ← min(0.2 μ, μ^1.5) when the barrier problem is
-  solved to 10 μ), down until the barrier's gap (about μ per bound) is below 1e-10 of
-  the scaled objective: stopping at IPOPT's floor (1e-9) left the objective 1e-6–1e-5
-  above IPOPT's where the start's gradient made the scaling small;
+  solved to 10 μ) from μ = 0.01, down until the barrier's gap (about μ per bound) is
+  below 1e-10 of the scaled objective: stopping at IPOPT's floor (1e-9) left the
+  objective 1e-6–1e-5 above IPOPT's where the start's gradient made the scaling small.
+  IPOPT's own first μ, 0.1, took 30 % fewer iterations on the aided-spring rise, but
+  on the cycle's sit-down it carried the start (the reversed rise, near the optimum)
+  away to another local optimum, 10 564 against the 8 562 that IPOPT and μ = 0.01 (and
+  1e-3, 1e-4) reach from it and from the default start;
 - converged when the scaled KKT error (IPOPT's, with its s_d and s_c) is below
   ``tol``.
 
@@ -60,7 +64,7 @@ class InteriorOptions:
     Attributes:
         tol: the scaled KKT error to stop at (IPOPT's ``tol``).
         max_iter: iterations before giving up.
-        mu_init: the first barrier weight (IPOPT's ``mu_init``).
+        mu_init: the first barrier weight (IPOPT's is 0.1; see the module docstring).
         mu_min: the barrier weight's floor, unless the gap rule asks for less.
         gap: the barrier's gap to reach, relative to the scaled objective.
         stall: give up after this many steps in a row shorter than ``short_step``.
