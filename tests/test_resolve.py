@@ -108,13 +108,21 @@ def test_fast_path_equals_ipopt_on_the_presets(name):
     assert warm.success == valid
 
 
-def test_fast_path_equals_ipopt_on_20_random_subjects():
+@pytest.mark.parametrize("solver", ["ipopt", "interior"])
+def test_fast_path_equals_ipopt_on_20_random_subjects(solver):
     """Twenty seeded small changes of the subject (mass ±5 %, stature ±3 %, either sex's
-    table kept) around the spring device's default rise, each re-solved from it."""
-    sc = replace(load_scenario("aided-spring"), starts=1)
+    table kept) around the spring device's default rise, each re-solved from it.
+
+    The rise re-solved from depends on the cold method: at k = 800 N/m the interior point
+    finds another local optimum than IPOPT (14 322 against 14 448), where the SQP
+    converges linearly (|d| down 8 % an iteration) and answers 1 of the 20 within its 10
+    iterations; the interior point from the previous motion answers the rest, at the cold
+    solve's optimum. From IPOPT's optimum the SQP answers most."""
+    sc = replace(load_scenario("aided-spring"), starts=1, solver=solver)
     sc = replace(sc, device=replace(sc.device, ground_x_range_m=None, stiffness_N_m=800.0))
     predictor = prepare(sc)
     previous = predictor.predict(processes=1)
+    assert previous.best.extra["method"] == solver
     rng = np.random.default_rng(14)
     by_sqp = 0
     for k in range(20):
@@ -125,5 +133,7 @@ def test_fast_path_equals_ipopt_on_20_random_subjects():
         assert cold.success, k
         assert warm.best.objective == pytest.approx(cold.objective, rel=1e-6), k
         assert warm.success == valid, k
+        assert warm.best.extra["method"] in ("sqp", solver), k
         by_sqp += warm.best.extra["method"] == "sqp"
-    assert by_sqp >= 10  # the fast path answers most (12 of 20 when this was written)
+    if solver == "ipopt":
+        assert by_sqp >= 10  # the fast path answers most (12 of 20 when this was written)
