@@ -1,10 +1,12 @@
 """Sit-to-stand predictions (issue 5): one solve of each preset after building, and the
 ``sitstand compare`` command end to end.
 
-Targets: unaided one solve ≤ 5 ms median after build; aided and aided-spring ≤ 50 ms
-median after build; ``sitstand compare`` end to end, cold (Python start-up, build,
-solves, results folder) ≤ 10 s. "Cold" is measured twice: with the compiled-C cache as
-it is (warm after a first run on this machine) and with an empty cache (a new machine).
+Targets (issue 14's, which tightened issue 5's 5 ms, 50 ms and 10 s): unaided one solve
+≤ 2.5 ms median after build; aided and aided-spring ≤ 30 ms median after build;
+``sitstand compare`` end to end (Python start-up, build, solves, results folder) ≤ 2.5 s
+with the compiled-C cache warm and ≤ 5 s with it empty. ``compare`` is measured twice:
+with the compiled-C cache as it is (warm after a first run on this machine) and with an
+empty cache (a new machine).
 """
 
 from __future__ import annotations
@@ -92,9 +94,9 @@ def run() -> list[tuple[str, float, str]]:
     rows = []
     objectives = {}
     for name, repeats, target in (
-        ("unaided", 21, 5.0),
-        ("aided", 7, 50.0),
-        ("aided-spring", 7, 50.0),
+        ("unaided", 21, 2.5),
+        ("aided", 7, 30.0),
+        ("aided-spring", 7, 30.0),
     ):
         median, build, result = _median_solve(load_scenario(name), repeats)
         objectives[name] = result.objective
@@ -102,6 +104,13 @@ def run() -> list[tuple[str, float, str]]:
                      median * 1e3, "ms"))
         rows.append((f"{name}: target", target, "ms"))
         rows.append((f"{name}: build (compiled-C cache as it is)", build, "s"))
+    # What a prediction solves first: the problem with the feet's rows left out (and
+    # checked on the dense grid after); for the unaided rise the answer.
+    unaided = prepare(load_scenario("unaided")).relaxed
+    assert unaided is not None
+    times = [unaided.compiled.solve().solve_time_s for _ in range(21)]
+    rows.append(("unaided: one solve of the relaxed problem (feet rows checked after), median",
+                 statistics.median(times) * 1e3, "ms"))
     for name in ("aided", "aided-spring"):
         # The default path of the six-bar (scenario solver "auto"): the dense interior
         # point, IPOPT where it does not converge; the same optimum (to 1e-6).
@@ -124,5 +133,6 @@ def run() -> list[tuple[str, float, str]]:
         rows.append(
             ("sitstand compare end to end, empty compiled-C cache", _compare_wall(empty), "s")
         )
-    rows.append(("sitstand compare target", 10.0, "s"))
+    rows.append(("sitstand compare target, warm cache", 2.5, "s"))
+    rows.append(("sitstand compare target, empty cache", 5.0, "s"))
     return rows
