@@ -128,8 +128,8 @@ def test_the_interior_method_equals_ipopt_on_the_six_bar_presets(name):
     and the same validity verdict."""
     sc = replace(load_scenario(name), starts=1)
     predictor = prepare(sc)
-    assert solve_method(sc) == "interior"
-    fast = predictor.predict(processes=1)
+    assert solve_method(sc) == ("interior" if name == "aided-spring" else "ipopt")  # auto
+    fast = predictor.predict(replace(sc, solver="interior"), processes=1)
     reference = predictor.predict(replace(sc, solver="ipopt"), processes=1)
     assert fast.summary["solver"]["method"] == "interior"
     assert reference.summary["solver"]["method"] == "ipopt"

@@ -344,15 +344,20 @@ def solve_method(sc: Scenario) -> str:
     :func:`~sitstand.optimize.solve.solve`).
 
     ``"auto"`` is the dense interior point (:mod:`sitstand.optimize.interior`; IPOPT
-    where it does not converge) for the six-bar, where IPOPT's iterations are 13-17 ms on
-    1 800 rows, and IPOPT for the other models: the unaided rise's IPOPT solves of 10-20
-    iterations (about 1 ms each) are faster than the interior point's, and from the
-    armrests' default start the interior point reached another local optimum (7 606
-    against IPOPT's 7 058, the relaxed problem). Measured in ``docs/speed.md``.
+    where it does not converge) for the six-bar with the spring device, where IPOPT's
+    iterations are 13-17 ms on 1 800 rows, and IPOPT for the rest. The unaided rise's
+    IPOPT solves of 10-20 iterations (about 1 ms each) are faster than the interior
+    point's; from the armrests' default start the interior point reached another local
+    optimum (7 606 against IPOPT's 7 058, the relaxed problem); and with the pushing
+    device (``force = "push"``) it failed from 6 of 6 seeded starts (it has no
+    restoration phase), so that IPOPT solved them again: the aided preset's prediction
+    took 7.5-8.0 s against IPOPT's 6.8-7.1 s, where the spring device's took 2.4-2.5 s
+    against 3.0 s. Measured in ``docs/speed.md``.
     """
     if sc.solver != "auto":
         return sc.solver
-    return "interior" if sc.model == "human-device" else "ipopt"
+    spring = sc.model == "human-device" and sc.device is not None and sc.device.force == "spring"
+    return "interior" if spring else "ipopt"
 
 
 def _start_name(result: SolveResult) -> str:
