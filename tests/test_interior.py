@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from sitstand.errors import InputError
 from sitstand.optimize.interior import InteriorOptions, interior_point
 from sitstand.optimize.solve import initial_x
 from sitstand.optimize.sqp import NlpEvaluators
@@ -119,6 +120,10 @@ def test_solve_with_the_interior_method_and_its_fallback(spring_relaxed, monkeyp
     fallback = compiled.solve(method="interior")
     assert fallback.extra["method"] == "ipopt"
     assert fallback.objective == pytest.approx(reference.objective, rel=1e-12)
+    with pytest.raises(InputError, match="^method: expected one of ipopt, interior, sqp"):
+        compiled.solve(method="newton")
+    with pytest.raises(InputError, match="^cold: expected ipopt or interior"):
+        compiled.solve(method="sqp", cold="sqp")
 
 
 @pytest.mark.parametrize("name", ["aided", "aided-spring"])

@@ -238,9 +238,10 @@ def solve(
     Raises:
         InputError: only for input that is wrong before solving.
     """
-    if method not in METHODS or cold not in ("ipopt", "interior"):
-        raise InputError(f"method, cold: expected one of {', '.join(METHODS)} and ipopt or "
-                         f"interior, got {method!r}, {cold!r}")
+    if method not in METHODS:
+        raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if cold not in ("ipopt", "interior"):
+        raise InputError(f"cold: expected ipopt or interior, got {cold!r}")
     t_start = time.perf_counter()
     args = compiled.arguments(parameters, boundary, duration)
     evaluators = compiled.evaluators(args["p"]) if method != "ipopt" else None
