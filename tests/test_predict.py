@@ -192,6 +192,11 @@ def test_structure_key_ignores_parameters_and_sees_structure() -> None:
     assert structure_key(fixed) == structure_key(replace(stiffer, source_text="# other file"))
     assert structure_key(fixed) != structure_key(spring)
     assert structure_key(spring) != structure_key(replace(spring, samples=50))
+    # a joint range is structure to its last digit (the key once printed arrays to 8)
+    q_min = spring.limits.q_min.copy()
+    q_min[0] *= 1 + 1e-12
+    assert structure_key(replace(spring, limits=replace(spring.limits, q_min=q_min))) != \
+        structure_key(spring)
 
 
 def test_the_unaided_rise_is_one_more_start_for_the_co_design() -> None:

@@ -49,7 +49,7 @@ and, with the device:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -289,7 +289,29 @@ def structure_key(scenario: Scenario) -> str:
         # a fixed duration is a number of every solve; a free one's bounds are structure
         duration_s=0.0 if scenario.duration_range_s is None else scenario.duration_s,
     )
-    return repr(canonical)
+    return repr(_plain(canonical))
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as nested tuples of Python scalars, exactly (the key's content).
+
+    Not ``repr`` of the dataclasses: NumPy's array printing took 0.4 ms of a 3.4 ms
+    unaided re-solve, and it prints 8 significant digits, so that arrays differing in
+    the ninth had one key.
+    """
+    if is_dataclass(value) and not isinstance(value, type):
+        return (type(value).__name__,
+                tuple((f.name, _plain(getattr(value, f.name))) for f in fields(value)
+                      if f.repr))  # as repr: caches and derived fields are not content
+    if isinstance(value, np.ndarray):
+        return ("ndarray", value.dtype.str, value.shape, tuple(value.ravel().tolist()))
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return ("dict", tuple((k, _plain(v)) for k, v in value.items()))
+    if isinstance(value, (list, tuple)):
+        return (type(value).__name__, tuple(_plain(v) for v in value))
+    return value
 
 
 def _unaided_signals(scenario: Scenario, body: ThreeLinkBody) -> tuple[ca.Function, np.ndarray]:

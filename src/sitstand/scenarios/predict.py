@@ -204,7 +204,8 @@ class Predictor:
         if relaxed and self.relaxed is not None:
             best = self.relaxed.compiled.solve(initial=previous.best, warm_start=True,
                                                method="sqp", cold=cold, **numbers)
-            checks, cop = self.relaxed.audit(scenario, best)
+            checks, cop = self.relaxed.audit(scenario, best,
+                                             self.relaxed.compiled.arguments(**numbers)["p"])
             rows = "relaxed"
             if not (best.success and checks and verdict(checks) is None):
                 rows = "imposed"  # the rows bind now: the full problem, from the new motion
@@ -219,7 +220,7 @@ class Predictor:
         return self._finish(scenario, numbers, rows, best, [best], checks, cop, start)
 
     def _check_structure(self, sc: Scenario) -> None:
-        if self._key is None:  # the built scenario's key, once (repr of its arrays: ~0.3 ms)
+        if self._key is None:  # the built scenario's key, once (60-80 µs)
             self._key = structure_key(self.scenario)
         if sc is not self.scenario and structure_key(sc) != self._key:
             # A limit the build does not have would silently not be imposed.
