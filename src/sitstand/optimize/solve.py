@@ -223,7 +223,8 @@ def solve(
         seed: recorded in the result (multistart).
         method: ``"ipopt"``; ``"interior"``: the dense interior point of
             :mod:`sitstand.optimize.interior` first, and IPOPT from the same start where
-            it does not converge (cold solves: a multistart's starts); or ``"sqp"``: the
+            it does not converge (cold solves: a multistart's starts; with
+            ``warm_start``, the SQP first and then IPOPT warm-started); or ``"sqp"``: the
             dense active-set SQP of
             :mod:`sitstand.optimize.sqp` (from ``initial``'s multipliers when
             ``warm_start``), and if it does not converge IPOPT: cold from ``initial``'s
