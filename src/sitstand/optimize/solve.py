@@ -359,10 +359,7 @@ def _sqp_solution(
         return None
     if not out.converged:
         return None
-    sol = {"x": out.x, "f": out.f, "g": out.g, "lam_x": out.lam_x, "lam_g": out.lam_g}
-    stats = {"iter_count": out.iterations, "return_status": "SQP_Converged",
-             "iterations": {"inf_pr": [out.worst_violation], "inf_du": [out.stationarity]}}
-    return sol, stats
+    return _in_ipopts_shape(out, "SQP_Converged", out.worst_violation, out.stationarity)
 
 
 def _interior_solution(
@@ -373,19 +370,22 @@ def _interior_solution(
     from sitstand.optimize.interior import interior_point
 
     bounds = {k: np.asarray(call[k], dtype=float) for k in ("lbx", "ubx", "lbg", "ubg")}
-    if np.any(bounds["lbg"] == bounds["ubg"]):
-        return None  # equality rows: not the interior point's (none in these problems)
-    try:
+    try:  # equality rows (none in these problems) raise: IPOPT then solves
         out = interior_point(evaluators, np.asarray(call["x0"], dtype=float), bounds)
     except Exception:  # noqa: BLE001 - the fast path never decides a failure: IPOPT does
         return None
     if not out.converged:
         return None
+    worst = float(_violations(out.g, bounds["lbg"], bounds["ubg"]).max(initial=0.0))
+    return _in_ipopts_shape(out, "Interior_Converged", worst, out.kkt_error)
+
+
+def _in_ipopts_shape(out: Any, status: str, inf_pr: float,
+                     inf_du: float) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A fast path's converged outcome as IPOPT's (solution, stats)."""
     sol = {"x": out.x, "f": out.f, "g": out.g, "lam_x": out.lam_x, "lam_g": out.lam_g}
-    stats = {"iter_count": out.iterations, "return_status": "Interior_Converged",
-             "iterations": {"inf_pr": [float(_violations(out.g, bounds["lbg"],
-                                                          bounds["ubg"]).max(initial=0.0))],
-                            "inf_du": [out.kkt_error]}}
+    stats = {"iter_count": out.iterations, "return_status": status,
+             "iterations": {"inf_pr": [inf_pr], "inf_du": [inf_du]}}
     return sol, stats
 
 
