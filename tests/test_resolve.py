@@ -113,27 +113,38 @@ def test_fast_path_equals_ipopt_on_20_random_subjects(solver):
     """Twenty seeded small changes of the subject (mass ±5 %, stature ±3 %, either sex's
     table kept) around the spring device's default rise, each re-solved from it.
 
-    The rise re-solved from depends on the cold method: at k = 800 N/m the interior point
-    finds another local optimum than IPOPT (14 322 against 14 448), where the SQP
-    converges linearly (|d| down 8 % an iteration) and answers 1 of the 20 within its 10
-    iterations; the interior point from the previous motion answers the rest, at the cold
-    solve's optimum. From IPOPT's optimum the SQP answers most."""
+    Most re-solves are the SQP's (17 of 20 from IPOPT's rise, 18 from the interior
+    point's when this was written), and most (18 of 20 for each) end at the cold
+    solve's optimum to 1e-6. Not all: this problem has local optima next to each other,
+    and a continuation from the previous optimum (the SQP) and a new solve from its
+    motion can settle in different ones. Measured: from IPOPT's rise −2.9e-5 (the same
+    row active at samples 68–69 instead of 67–68; the two untightened optima 2e-7 apart,
+    the back-off's walk widening it) and +2.0e-3; from the interior point's +5.9e-6 and
+    −3.8e-3 (untightened optima 0.5 apart in x). Nor is the cold solve's optimum a
+    fixed point of the other: started from the SQP's answer's motion, it returns to its
+    own (to 4e-5 in the last case), since a new solve restarts the barrier and the
+    multipliers. So every re-solve is valid exactly when the cold solve is, and within
+    0.5 % of it."""
     sc = replace(load_scenario("aided-spring"), starts=1, solver=solver)
     sc = replace(sc, device=replace(sc.device, ground_x_range_m=None, stiffness_N_m=800.0))
     predictor = prepare(sc)
     previous = predictor.predict(processes=1)
     assert previous.best.extra["method"] == solver
     rng = np.random.default_rng(14)
-    by_sqp = 0
+    by_sqp = same = 0
     for k in range(20):
         s = sc.subject
         subject = replace(s, mass_kg=s.mass_kg * rng.uniform(0.95, 1.05),
                           height_m=s.height_m * rng.uniform(0.97, 1.03))
         warm, cold, valid = _like_with_like(predictor, previous, sc.with_subject(subject))
-        assert cold.success, k
-        assert warm.best.objective == pytest.approx(cold.objective, rel=1e-6), k
+        assert cold.success and warm.best.success, k
         assert warm.success == valid, k
         assert warm.best.extra["method"] in ("sqp", solver), k
         by_sqp += warm.best.extra["method"] == "sqp"
-    if solver == "ipopt":
-        assert by_sqp >= 10  # the fast path answers most (12 of 20 when this was written)
+        if warm.best.objective == pytest.approx(cold.objective, rel=1e-6):
+            same += 1
+        else:  # another local optimum, reached by the SQP's continuation
+            assert warm.best.extra["method"] == "sqp", k
+            assert warm.best.objective == pytest.approx(cold.objective, rel=5e-3), k
+    assert same >= 17
+    assert by_sqp >= 15

@@ -2,7 +2,8 @@
 
 Checked against a closed form (a point's projection on a disc, with an indefinite
 Lagrangian Hessian at the start), against IPOPT on the aided-spring rise after a change
-of the subject, and its fallback: a run that does not converge hands over to IPOPT.
+of the subject, and its fallback: a run that does not converge hands over to IPOPT. Its
+QP's convexification is checked against its defining identities.
 """
 
 from __future__ import annotations
@@ -12,8 +13,9 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 import pytest
+import scipy.linalg
 
-from sitstand.optimize.sqp import NlpEvaluators, SQPOptions, sqp
+from sitstand.optimize.sqp import NlpEvaluators, SQPOptions, _convex_on_active_face, sqp
 from sitstand.scenarios.predict import _numbers, prepare
 from sitstand.scenarios.scenario import load_scenario
 
@@ -48,10 +50,11 @@ def test_sqp_matches_ipopt_on_a_disc_with_an_indefinite_hessian():
         x0=[0.1, -0.9], lbx=[0, -np.inf], ubg=1.0)
     np.testing.assert_allclose(out.x, np.asarray(ref["x"]).ravel(), atol=1e-8)
     assert out.lam_g[0] == pytest.approx(float(ref["lam_g"]), rel=1e-6)
-    # First-order conditions hold with the SQP's own multipliers.
+    # First-order conditions hold with the SQP's own multipliers, to what its stopping
+    # rule (the last step below 1e-8) leaves: the residual is −H d, H of order 1.
     _, grad, g, J = ev.first_order(out.x)
-    assert np.abs(grad + J.T @ out.lam_g + out.lam_x).max() < 1e-8
-    assert g[0] == pytest.approx(1.0, abs=1e-10)  # the disc's edge is active
+    assert np.abs(grad + J.T @ out.lam_g + out.lam_x).max() < 5e-8
+    assert g[0] == pytest.approx(1.0, abs=1e-8)  # the disc's edge is active (feasibility_tol)
 
 
 @pytest.fixture(scope="module")
@@ -95,3 +98,40 @@ def test_sqp_that_does_not_converge_falls_back_to_ipopt(spring_rise, monkeypatch
                         **_numbers(changed))
     assert calls and result.extra["method"] == "ipopt"
     assert result.return_status == "Solve_Succeeded"
+
+
+def test_the_convexification_changes_nothing_on_the_active_face():
+    """``_convex_on_active_face``: positive definite, the same reduced Hessian, the same
+    step on the active face; and nothing changed where H needs nothing. The two active
+    rows are nearly parallel (as pairs of neighbouring samples of one row are), and H is
+    indefinite along their difference, which the rows forbid."""
+    rng = np.random.default_rng(3)
+    n = 6
+    a = rng.standard_normal(n)
+    J = np.vstack([a, a + 1e-3 * rng.standard_normal(n), rng.standard_normal(n)])
+    Y, _ = np.linalg.qr(J[:2].T)  # the active rows' span
+    Z = scipy.linalg.null_space(J[:2])
+    B = rng.standard_normal((n - 2, n - 2))
+    H = (Z @ (B @ B.T + np.eye(n - 2)) @ Z.T + Y @ np.diag([-5e4, 3.0]) @ Y.T
+         + 0.1 * (Y @ rng.standard_normal((2, n - 2)) @ Z.T))
+    H = 0.5 * (H + H.T)
+    dual = np.zeros(n + 3)
+    dual[n:n + 2] = [2.0, -1.0]  # rows 0 and 1 active, row 2 not
+    lifted = _convex_on_active_face(H, J, dual, n, 1e-8)
+    assert np.linalg.eigvalsh(H).min() < 0
+    assert np.linalg.eigvalsh(lifted).min() > 0
+    np.testing.assert_allclose(Z.T @ (lifted - H), 0.0, atol=1e-9 * np.abs(H).max())
+
+    def face_step(M):  # min ½dᵀMd + cᵀd  s.t.  J[:2] d = r
+        c, r = rng.standard_normal(n), rng.standard_normal(2)
+        K = np.block([[M, J[:2].T], [J[:2], np.zeros((2, 2))]])
+        return np.linalg.solve(K, np.concatenate([-c, r]))[:n]
+
+    state = rng.bit_generator.state
+    d_h = face_step(H)
+    rng.bit_generator.state = state
+    np.testing.assert_allclose(face_step(lifted), d_h, rtol=1e-7, atol=1e-12)
+    # Where H is already well inside positive definiteness, it is returned as it was.
+    P = B @ B.T + np.eye(n - 2)
+    well = Z @ P @ Z.T + Y @ np.diag([4.0, 3.0]) @ Y.T
+    np.testing.assert_array_equal(_convex_on_active_face(well, J, dual, n, 1e-8), well)

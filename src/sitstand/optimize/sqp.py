@@ -16,10 +16,12 @@ first on this problem: with ``convexify_strategy = "regularize"`` the Hessian's 
 The method (Nocedal & Wright, *Numerical Optimization*, 2nd ed., Algorithm 18.3):
 
 - QP at x: min ½ dᵀ H d + ∇fᵀ d  s.t.  lbx − x ≤ d ≤ ubx − x,  lbg − g ≤ J d ≤ ubg − g,
-  with H the exact Hessian of the Lagrangian plus a penalty on the active rows (which
-  leaves the QP's answer unchanged on the active face, see :func:`_on_active_face`),
-  then any negative eigenvalue left reflected (|λᵢ|, floored at 1e-8 of the largest)
-  so that the QP is strictly convex;
+  with H the exact Hessian of the Lagrangian plus the least curvature in the span of
+  the active rows that makes it positive definite where the reduced Hessian is (which
+  leaves the QP's answer unchanged on the active face, see
+  :func:`_convex_on_active_face`); where the reduced Hessian is not, H's negative
+  eigenvalues are reflected (|λᵢ|, floored at 1e-8 of the largest), so that the QP is
+  strictly convex;
 - globalised by backtracking on the ℓ1 merit f + ν‖violation‖₁ (ν ≥ 1.1 max |λ|), where
   a trial point that cannot be evaluated (NaN) is a rejected step;
 - a second-order correction when a full step is rejected (the constraints' curvature
@@ -42,6 +44,7 @@ import scipy.linalg
 
 _INFINITY = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense flag of an equality row
+_LEAST_CURVATURE = 1e-6  # of max |Hᵢᵢ|: the Schur complement's floor (_convex_on_active_face)
 
 
 class _Buffered:
@@ -139,13 +142,10 @@ class SQPOptions:
 
     Attributes:
         max_iter: SQP iterations before giving up (the caller falls back to IPOPT). A
-            re-solve next to an optimum takes 2–8. Longer runs find the answer more
-            often but not always the same one: on 20 seeded subject changes of the
-            aided-spring rise, at 25 the SQP answered 17 (10: 12), but one of them ended
-            2.9e-5 below the cold solve from the same motion (a nearby optimum 2e-7
-            apart before the back-off, x 0.01 apart: a flat valley); at 10 all 20
-            matched. (Earlier, 21 iterations after a 3 % change of stature ended 0.6 %
-            above IPOPT's optimum.)
+            re-solve next to an optimum takes 3–7. On 20 seeded subject changes of the
+            aided-spring rise (re-solved from IPOPT's rise and from the interior
+            point's), 10 iterations answered 17 and 18; 15 answered one more each, and the
+            rest still not, so 10 (~35 ms) is where the fallback starts.
         step_tol: converged when ‖d‖∞ ≤ step_tol …
         feasibility_tol: … and every bound and row holds to this (in their own units).
         resolved_step: a line search that fails on a step below this (and feasible) is
@@ -194,23 +194,60 @@ def _worst(x: np.ndarray, g: np.ndarray, b: dict[str, np.ndarray]) -> float:
     return float(v) if np.isfinite(v) else np.inf
 
 
-def _on_active_face(H: np.ndarray, J: np.ndarray, dual: np.ndarray, n: int) -> np.ndarray:
-    """H + Σ ρᵢ aᵢ aᵢᵀ over the rows aᵢ active at the current multipliers.
+def _convex_on_active_face(H: np.ndarray, J: np.ndarray, dual: np.ndarray, n: int,
+                           floor: float) -> np.ndarray:
+    """H made positive definite with the least change, and none on the active face.
 
-    On the active set's face (aᵢᵀ d fixed) the added term is constant, so the QP's answer
-    is unchanged while the active set stays; but H, indefinite in the full space along
-    directions the active rows forbid (the ground point's, −5e4), becomes positive
-    definite when the reduced Hessian is, and needs no convexification: reflecting its
-    negative eigenvalues instead changed the reduced Hessian and made the convergence
-    linear (a factor 0.15–0.18 an iteration).
+    The active rows (those with non-zero multipliers) fix the step's component in their
+    span, ``Yᵀd`` for an orthonormal basis Y of it (from the SVD of the rows, each
+    normalised); Z is the rest of the basis. H is positive definite exactly when the
+    reduced Hessian ``ZᵀHZ`` and the Schur complement ``S = Hyy − Hyz Hzz⁻¹ Hzy`` are.
+    So where the reduced Hessian is positive definite, only S's eigenvalues below
+    ``ε = 1e-6 max |Hᵢᵢ|`` are lifted to ε, along their eigenvectors (in span Y): the
+    QP's answer on the active face is unchanged, and the change elsewhere is as small
+    as positive definiteness allows. H is indefinite along directions the active rows
+    forbid (the ground point's, −5e4).
+
+    Measured on 20 seeded subject changes of the spring rise (mass ±5 %, stature ±3 %,
+    k = 800 N/m, re-solved from IPOPT's rise), against the two earlier forms:
+
+    - ``Σ ρᵢ aᵢaᵢᵀ`` over the active rows, ρᵢ = max |Hᵢᵢ| / |aᵢ|², then H's negative
+      eigenvalues reflected: the active rows include pairs of the same row at
+      neighbouring samples, nearly parallel (singular values of 6e-4 normalised), and a
+      penalty along each row barely reaches their difference, so H stayed indefinite,
+      the reflection changed the reduced Hessian and the convergence was linear (|d|
+      by a factor 0.18 an iteration). 10 of 20 re-solves converged within 10 iterations.
+    - ``ρ Y Yᵀ`` with ρ = max(0, −λ_min(S)) + max |Hᵢᵢ|: quadratic on a fixed active set,
+      but a penalty that large along every active row's direction bends the step
+      whenever the QP drops one of them, and the active set cycled between two rows
+      (10 of 20).
+    - The least lift (this): 17 of 20, in 3–7 iterations (ε from 1e-8 to 1e-5 gave the
+      same).
+
+    Where the reduced Hessian is not positive definite (the active set still moving),
+    ``H + max |Hᵢᵢ| Y Yᵀ``'s negative eigenvalues are reflected (|λᵢ|, floored at
+    ``floor`` of the largest), so that the QP is strictly convex.
     """
+    scale = float(np.abs(np.diag(H)).max()) or 1.0
     active = np.flatnonzero(dual != 0.0)
     if not active.size:
-        return H
+        return _convexified(H, floor)
     A = np.vstack([np.eye(n), J])[active]
-    scale = float(np.abs(np.diag(H)).max()) or 1.0
-    rho = scale / np.maximum(np.einsum("ij,ij->i", A, A), 1e-300)
-    return H + (A.T * rho) @ A
+    A = A / np.maximum(np.linalg.norm(A, axis=1, keepdims=True), 1e-300)
+    _, values, vt = scipy.linalg.svd(A, lapack_driver="gesvd")
+    rank = int((values > 1e-10 * values[0]).sum())
+    Y, Z = vt[:rank].T, vt[rank:].T
+    HZ = H @ Z
+    try:
+        factor = scipy.linalg.cho_factor(Z.T @ HZ, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return _convexified(H + scale * (Y @ Y.T), floor)
+    HYZ = Y.T @ HZ
+    schur = Y.T @ H @ Y - HYZ @ scipy.linalg.cho_solve(factor, HYZ.T, check_finite=False)
+    s_values, s_vectors = scipy.linalg.eigh(schur, driver="evr")
+    lift = np.maximum(_LEAST_CURVATURE * scale - s_values, 0.0)
+    directions = Y @ s_vectors
+    return H + (directions * lift) @ directions.T
 
 
 def _convexified(H: np.ndarray, floor: float) -> np.ndarray:
@@ -272,8 +309,8 @@ def sqp(
         if not (np.isfinite(f) and np.all(np.isfinite(grad)) and np.all(np.isfinite(J))):
             return SQPOutcome(False, "not finite", x, dual[:n], dual[n:], f, g, iteration,
                               qp_iterations)
-        H = _convexified(_on_active_face(ev.lagrangian_hessian(x, dual[n:]), J, dual, n),
-                         options.hessian_floor)
+        H = _convex_on_active_face(ev.lagrangian_hessian(x, dual[n:]), J, dual, n,
+                                   options.hessian_floor)
         lo = np.concatenate([b["lbx"] - x, b["lbg"] - g])
         hi = np.concatenate([b["ubx"] - x, b["ubg"] - g])
         d, new_dual, k = _qp(H, grad, J, lo, hi, sense, dual)
