@@ -196,8 +196,9 @@ def results_zip(prediction: Any) -> bytes:
 def serve(conn: Connection) -> None:
     """A worker process's loop: ``(job id, session, kind, design)`` in, ``(job id, ok,
     result or one-line error)`` out; ``None`` stops it."""
-    import json
     import signal
+
+    import orjson
 
     from sitstand.errors import InputError
 
@@ -216,7 +217,9 @@ def serve(conn: Connection) -> None:
         try:
             result = solver.handle(kind, design)
             if isinstance(result, dict):  # encoded here, so that the server never does
-                result = json.dumps(result, allow_nan=False).encode()
+                # orjson: 0.6 ms for an aided-spring answer (~280 kB), json 5-13 ms; it
+                # writes no NaN (None already stands for them, see results.plain)
+                result = orjson.dumps(result)
             reply = (job_id, True, result)
         except InputError as exc:  # a scenario the build refuses: the user's to fix
             reply = (job_id, False, f"input: {exc}")
