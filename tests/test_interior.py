@@ -68,6 +68,10 @@ def test_interior_point_that_cannot_progress_says_so():
     out = interior_point(ev, np.array([0.1, -0.9, 0.25]), bounds, InteriorOptions(max_iter=2))
     assert not out.converged
     assert out.message == "maximum iterations"
+    # Every step counted as short (below 1.01 of Newton's): the crawl rule stops at 3.
+    out = interior_point(ev, np.array([0.1, -0.9, 0.25]), bounds,
+                         InteriorOptions(crawl=3, crawl_step=1.01))
+    assert (out.converged, out.message, out.iterations) == (False, "crawling (short steps)", 2)
     with pytest.raises(ValueError, match="equality rows"):
         interior_point(ev, np.zeros(3), {**bounds, "lbg": np.array([1.0, -1.0])})
 

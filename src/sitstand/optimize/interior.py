@@ -40,7 +40,8 @@ The method is IPOPT's, simplified (Wächter & Biegler, *Math. Program.* 106, 200
 
 It has no restoration phase: from a start far from feasible (the random starts of a
 multistart) its steps can shrink to nothing. It then says so (``converged = False``,
-after ``stall`` short steps in a row or a failed line search) and the caller solves
+after ``stall`` very short steps in a row, ``crawl`` short ones, or a failed line
+search) and the caller solves
 with IPOPT from the same start (:func:`sitstand.optimize.solve.solve`): a fast path,
 never the only one.
 """
@@ -69,6 +70,13 @@ class InteriorOptions:
         gap: the barrier's gap to reach, relative to the scaled objective.
         stall: give up after this many steps in a row shorter than ``short_step``.
         short_step: a step length (fraction of the Newton step) that counts as short.
+        crawl: give up after this many steps in a row shorter than ``crawl_step``: the
+            fraction-to-the-boundary rule cutting every step from a start far from
+            feasible. Measured on the aided-spring preset's 8 relaxed starts: the one
+            such start took 188 steps below 0.05 in a row and then failed its line
+            search (0.72 s; IPOPT then solved it from the same start); the 6 that
+            converged had at most 12 in a row, the other failure 16.
+        crawl_step: see ``crawl``.
     """
 
     tol: float = 1e-8
@@ -78,6 +86,8 @@ class InteriorOptions:
     gap: float = 1e-10
     stall: int = 8
     short_step: float = 1e-3
+    crawl: int = 20
+    crawl_step: float = 0.05
 
 
 @dataclass
@@ -237,6 +247,7 @@ def _interior_point(
     delta_last = 0.0
     factorizations = 0
     short_steps = 0
+    crawling = 0
     filter_: list[tuple[float, float]] = []
     theta_max = theta_min = 0.0
     new_mu = True
@@ -339,6 +350,9 @@ def _interior_point(
         short_steps = short_steps + 1 if alpha < options.short_step else 0
         if short_steps >= options.stall:
             return outcome(False, "stalled (short steps)", iteration)
+        crawling = crawling + 1 if alpha < options.crawl_step else 0
+        if crawling >= options.crawl:
+            return outcome(False, "crawling (short steps)", iteration)
         X.w, S.w = x_t, s_t
         y = y + alpha * dy
         for block, (dzl, dzu) in ((X, dz_x), (S, dz_s)):
