@@ -77,6 +77,13 @@ class InteriorOptions:
             search (0.72 s; IPOPT then solved it from the same start); the 6 that
             converged had at most 12 in a row, the other failure 16.
         crawl_step: see ``crawl``.
+        retries: a failed line search is tried again this many times, each with the
+            step regularised more (δ at least 100 × the last, and 1e-5, 1e-4, 1e-3 of
+            the condensed matrix's largest diagonal entry: a shorter step, nearer
+            steepest descent). On the aided-spring preset's relaxed starts it turned
+            a failure at iteration 100 (a nearly singular matrix, |dx|∞ = 91) into
+            convergence at 129, at the optimum the other starts reach; the starts
+            that converged without it are unchanged (it acts only on a failure).
     """
 
     tol: float = 1e-8
@@ -88,6 +95,7 @@ class InteriorOptions:
     short_step: float = 1e-3
     crawl: int = 20
     crawl_step: float = 0.05
+    retries: int = 3
 
 
 @dataclass
@@ -294,55 +302,62 @@ def _interior_point(
         K[:, fixed] = 0.0
         K[fixed, fixed] = 1.0
         rhs[fixed] = 0.0
-        delta = delta_last / 3.0 if delta_last > 0 else 0.0
-        while True:
-            try:
-                factor = scipy.linalg.cho_factor(K + delta * np.eye(n), lower=True,
-                                                 check_finite=False)
-                factorizations += 1
-                break
-            except np.linalg.LinAlgError:
-                factorizations += 1
-                delta = 1e-4 if delta == 0 else delta * (100.0 if delta_last == 0 else 8.0)
-                if delta > 1e40:
-                    return outcome(False, "no positive definite correction", iteration)
-        delta_last = delta
-        dx = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
-        dx[fixed] = 0.0
-        ds = A @ dx + residual
-        dy = sigma_s * ds - q
-        dz_x, dz_s = X.dual_steps(mu, dx), S.dual_steps(mu, ds)
-        tau = max(0.99, 1.0 - mu)
-        alpha = min(X.longest_primal(dx, tau), S.longest_primal(ds, tau))
-        alpha_dual = min(X.longest_dual(*dz_x, tau), S.longest_dual(*dz_s, tau))
-        # The filter line search.
-        phi, theta = barrier_and_infeasibility(X.w, S.w, F, G)
-        slope = float(bx @ dx + bs @ ds)
-        if new_mu:  # IPOPT resets the filter when μ changes
-            filter_ = []
-            theta_max = 1e4 * max(1.0, theta)
-            theta_min = 1e-4 * max(1.0, theta)
-            new_mu = False
-        accepted = f_type = False
-        while alpha > 1e-14:
-            x_t, s_t = X.w + alpha * dx, S.w + alpha * ds
-            try:
-                f_t, g_t = ev.f_g(x_t)
-            except RuntimeError:  # an evaluation error (a loop that does not close)
-                f_t, g_t = np.nan, None
-            if g_t is not None and np.isfinite(f_t) and np.all(np.isfinite(g_t)):
-                phi_t, theta_t = barrier_and_infeasibility(x_t, s_t, sf * f_t, dg * g_t)
-                if (np.isfinite(phi_t) and theta_t <= theta_max
-                        and not any(theta_t >= a and phi_t >= b for a, b in filter_)):
-                    switching = slope < 0 and alpha * (-slope) ** 2.3 > theta**1.1
-                    f_type = theta <= theta_min and switching
-                    if f_type:
-                        accepted = phi_t <= phi + 1e-4 * alpha * slope
-                    else:
-                        accepted = theta_t <= (1 - 1e-5) * theta or phi_t <= phi - 1e-5 * theta
-                if accepted:
+        # A line search that fails is tried again with the step regularised (see
+        # InteriorOptions.retries).
+        least_delta = 0.0
+        for retry in range(options.retries + 1):
+            delta = max(least_delta, delta_last / 3.0 if delta_last > 0 else 0.0)
+            while True:
+                try:
+                    factor = scipy.linalg.cho_factor(K + delta * np.eye(n), lower=True,
+                                                     check_finite=False)
+                    factorizations += 1
                     break
-            alpha *= 0.5
+                except np.linalg.LinAlgError:
+                    factorizations += 1
+                    delta = 1e-4 if delta == 0 else delta * (100.0 if delta_last == 0 else 8.0)
+                    if delta > 1e40:
+                        return outcome(False, "no positive definite correction", iteration)
+            delta_last = delta
+            dx = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
+            dx[fixed] = 0.0
+            ds = A @ dx + residual
+            dy = sigma_s * ds - q
+            dz_x, dz_s = X.dual_steps(mu, dx), S.dual_steps(mu, ds)
+            tau = max(0.99, 1.0 - mu)
+            alpha = min(X.longest_primal(dx, tau), S.longest_primal(ds, tau))
+            alpha_dual = min(X.longest_dual(*dz_x, tau), S.longest_dual(*dz_s, tau))
+            # The filter line search.
+            phi, theta = barrier_and_infeasibility(X.w, S.w, F, G)
+            slope = float(bx @ dx + bs @ ds)
+            if new_mu:  # IPOPT resets the filter when μ changes
+                filter_ = []
+                theta_max = 1e4 * max(1.0, theta)
+                theta_min = 1e-4 * max(1.0, theta)
+                new_mu = False
+            accepted = f_type = False
+            while alpha > 1e-14:
+                x_t, s_t = X.w + alpha * dx, S.w + alpha * ds
+                try:
+                    f_t, g_t = ev.f_g(x_t)
+                except RuntimeError:  # an evaluation error (a loop that does not close)
+                    f_t, g_t = np.nan, None
+                if g_t is not None and np.isfinite(f_t) and np.all(np.isfinite(g_t)):
+                    phi_t, theta_t = barrier_and_infeasibility(x_t, s_t, sf * f_t, dg * g_t)
+                    if (np.isfinite(phi_t) and theta_t <= theta_max
+                            and not any(theta_t >= a and phi_t >= b for a, b in filter_)):
+                        switching = slope < 0 and alpha * (-slope) ** 2.3 > theta**1.1
+                        f_type = theta <= theta_min and switching
+                        if f_type:
+                            accepted = phi_t <= phi + 1e-4 * alpha * slope
+                        else:
+                            accepted = theta_t <= (1 - 1e-5) * theta or phi_t <= phi - 1e-5 * theta
+                    if accepted:
+                        break
+                alpha *= 0.5
+            if accepted:
+                break
+            least_delta = max(1e2 * delta, 10.0 ** (retry - 5) * float(np.abs(np.diag(K)).max()))
         if not accepted:
             return outcome(False, "line search failed", iteration)
         if not f_type:
