@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from sitstand.errors import InputError
+from sitstand.optimize import random_starts, solve_starts
 from sitstand.optimize.interior import InteriorOptions, interior_point
 from sitstand.optimize.solve import initial_x
 from sitstand.optimize.sqp import NlpEvaluators
@@ -165,3 +166,24 @@ def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
         assert fast.status == reference.status, k
         answered += fast.extra["method"] == "interior"
     assert answered >= 18
+
+
+def test_the_seeded_starts_of_the_spring_preset(spring_relaxed):
+    """The relaxed problem's 8 starts of an aided-spring prediction: 7 are the interior
+    point's, at the optimum IPOPT reaches from them; the one far from feasible crawls and
+    hands over to IPOPT. Before the line search's retry (``InteriorOptions.retries``) one
+    more failed (a nearly singular step at iteration 100), and before the crawl rule
+    (``crawl``) the first failure took 187 iterations."""
+    compiled = spring_relaxed
+    sc = load_scenario("aided-spring")
+    args = compiled.arguments(**_numbers(sc))
+    jobs = [(None, initial_x(compiled, None, args), None)]
+    jobs += [(k, x0, None) for k, x0 in
+             enumerate(random_starts(compiled, sc.starts - 1, sc.seed, args=args))]
+    assert len(jobs) == 8
+    fast, _ = solve_starts(compiled, jobs, 2, method="interior", **_numbers(sc))
+    reference, _ = solve_starts(compiled, jobs, 2, method="ipopt", **_numbers(sc))
+    assert [r.extra["method"] for r in fast].count("interior") == 7
+    for a, b in zip(fast, reference):
+        assert a.success and b.success
+        assert a.objective == pytest.approx(b.objective, rel=1e-6)
