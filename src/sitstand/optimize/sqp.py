@@ -310,11 +310,13 @@ def sqp(
     # An interior-point solution's multipliers are never exactly zero (about μ/slack on
     # an inactive row); DAQP reads the initial active set from their signs, and the
     # active face's term from which are non-zero, so the tiny ones are inactive rows:
-    # below 1e-6 of the largest, or moving f by less than 1e-8 of itself per unit (at
-    # the unaided rise's optimum, no bound active, every multiplier is ~2e-7, and
-    # relative to the largest alone all 45 bounds looked active). Not by the bounds'
-    # gaps: the changed parameters move g off the previous optimum's bounds.
-    tiny = max(1e-6 * float(np.abs(dual).max()), 1e-8 * max(1.0, abs(f)))
+    # below 1e-6 of the largest, or moving f by less than 1e-10 of itself per unit. At
+    # the unaided rise's optimum (no bound active) every multiplier is ≤ 2.5e-7, 1.6e-11
+    # of f, and relative to the largest alone all 45 bounds looked active; at the spring
+    # rise's the 20 above 1e-6 of the largest are ~1e-9 of f or more; 1e-8 of f dropped 11
+    # of them (and changed where the back-off's walk ended). Not by the bounds' gaps:
+    # the changed parameters move g off the previous optimum's bounds.
+    tiny = max(1e-6 * float(np.abs(dual).max()), 1e-10 * max(1.0, abs(f)))
     dual = np.where(np.abs(dual) > tiny, dual, 0.0)
     penalty = 1.0
     qp_iterations = 0
