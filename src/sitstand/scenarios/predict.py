@@ -167,9 +167,11 @@ class Predictor:
         else:
             results = self._solve_all(sc, numbers, n_starts, processes, others)
             best = _best(results)
+        P = None
         if rows != "relaxed":
-            checks, cop = self.audit(sc, best, self.compiled.arguments(**numbers)["p"])
-        return self._finish(sc, numbers, rows, best, results, checks, cop, start)
+            P = self.compiled.arguments(**numbers)["p"]
+            checks, cop = self.audit(sc, best, P)
+        return self._finish(sc, numbers, rows, best, results, checks, cop, start, P)
 
     def resolve(self, scenario: Scenario, previous: Prediction) -> Prediction:
         """The prediction for ``scenario`` from one warm solve started at ``previous``.
@@ -204,8 +206,8 @@ class Predictor:
         if relaxed and self.relaxed is not None:
             best = self.relaxed.compiled.solve(initial=previous.best, warm_start=True,
                                                method="sqp", cold=cold, **numbers)
-            checks, cop = self.relaxed.audit(scenario, best,
-                                             self.relaxed.compiled.arguments(**numbers)["p"])
+            P = self.relaxed.compiled.arguments(**numbers)["p"]
+            checks, cop = self.relaxed.audit(scenario, best, P)
             rows = "relaxed"
             if not (best.success and checks and verdict(checks) is None):
                 rows = "imposed"  # the rows bind now: the full problem, from the new motion
@@ -216,8 +218,9 @@ class Predictor:
             rows = "imposed" if self.relaxed is not None else "none"
         best.extra["start"] = "warm: the previous prediction"
         if rows != "relaxed":
-            checks, cop = self.audit(scenario, best, self.compiled.arguments(**numbers)["p"])
-        return self._finish(scenario, numbers, rows, best, [best], checks, cop, start)
+            P = self.compiled.arguments(**numbers)["p"]
+            checks, cop = self.audit(scenario, best, P)
+        return self._finish(scenario, numbers, rows, best, [best], checks, cop, start, P)
 
     def _check_structure(self, sc: Scenario) -> None:
         if self._key is None:  # the built scenario's key, once (60-80 µs)
@@ -232,12 +235,14 @@ class Predictor:
     def _finish(
         self, sc: Scenario, numbers: dict[str, Any], rows: str, best: SolveResult,
         results: list[SolveResult], checks: list[Check], cop: dict[str, float] | None,
-        start: float,
+        start: float, P: np.ndarray | None = None,
     ) -> Prediction:
-        """The prediction of a solved motion: its trajectory, summary and validity."""
+        """The prediction of a solved motion: its trajectory, summary and validity.
+        ``P``: the solving problem's parameter values, if already built (0.15 ms)."""
         solver = self if rows != "relaxed" else self.relaxed
         assert solver is not None
-        P = solver.compiled.arguments(**numbers)["p"]
+        if P is None:
+            P = solver.compiled.arguments(**numbers)["p"]
         wall = time.perf_counter() - start
         x = np.asarray(best.x, dtype=float)
         dense = solver.compiled.evaluate(x, P, np.linspace(0.0, 1.0, DENSE_SAMPLES))
