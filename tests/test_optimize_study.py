@@ -336,6 +336,26 @@ def test_back_off_goes_to_the_samples_around_a_dip() -> None:
     assert np.array_equal(dips, [[0.3, 0.0], [0.3, 0.2], [0.0, 0.2]])
 
 
+def test_dips_by_sample_equal_a_scatter_maximum() -> None:
+    """The contiguous-run maximum against the plain scatter one (``np.maximum.at``), on
+    random rows: unequal sample spacing, dense times on samples and outside them, inf."""
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        s_samples = np.sort(rng.uniform(0.1, 0.9, rng.integers(1, 12)))
+        s_dense = np.sort(np.concatenate([rng.uniform(0.0, 1.0, rng.integers(1, 80)),
+                                          s_samples[rng.random(len(s_samples)) < 0.5]]))
+        v = np.maximum(rng.standard_normal((rng.integers(0, 5), len(s_dense))), 0.0)
+        if v.size:
+            v.flat[rng.integers(v.size)] = np.inf
+        Nc = len(s_samples)
+        right = np.clip(np.searchsorted(s_samples, s_dense), 0, Nc - 1)
+        reference = np.zeros((v.shape[0], Nc))
+        for side in (np.clip(right - 1, 0, Nc - 1), right):
+            np.maximum.at(reference.T, side, v.T)
+        assert np.array_equal(_dips_by_sample(v, s_dense, s_samples),
+                              reference.reshape(-1, order="F"))
+
+
 def test_strided_constraints_still_hold_densely() -> None:
     constraints = [K.torque_limits(lower=[None, -200, None], upper=[None, 200, None]),
                    K.nonnegative("grf", 1), K.window("com", 0, -0.05, 0.20)]
