@@ -277,6 +277,30 @@ def _interior_point(
                                   Gv: np.ndarray) -> tuple[float, float]:
         return (Fv + X.value(mu, xv) + S.value(mu, sv), float(np.abs(Gv - sv).sum()))
 
+    def filter_line_search(
+        dx: np.ndarray, ds: np.ndarray, alpha: float, phi: float, theta: float, slope: float,
+    ) -> tuple[bool, bool, float, np.ndarray, np.ndarray]:
+        """Halve α until the trial point is acceptable to the filter (IPOPT's switching
+        and Armijo conditions): (accepted, an f-type step, α, x, s)."""
+        while alpha > 1e-14:
+            x_t, s_t = X.w + alpha * dx, S.w + alpha * ds
+            try:
+                f_t, g_t = ev.f_g(x_t)
+            except RuntimeError:  # an evaluation error (a loop that does not close)
+                f_t, g_t = np.nan, None
+            if g_t is not None and np.isfinite(f_t) and np.all(np.isfinite(g_t)):
+                phi_t, theta_t = barrier_and_infeasibility(x_t, s_t, sf * f_t, dg * g_t)
+                if (np.isfinite(phi_t) and theta_t <= theta_max
+                        and not any(theta_t >= a and phi_t >= b for a, b in filter_)):
+                    switching = slope < 0 and alpha * (-slope) ** 2.3 > theta**1.1
+                    if theta <= theta_min and switching:
+                        if phi_t <= phi + 1e-4 * alpha * slope:
+                            return True, True, alpha, x_t, s_t
+                    elif theta_t <= (1 - 1e-5) * theta or phi_t <= phi - 1e-5 * theta:
+                        return True, False, alpha, x_t, s_t
+            alpha *= 0.5
+        return False, False, alpha, X.w, S.w
+
     def outcome(converged: bool, message: str, iterations: int) -> InteriorOutcome:
         return InteriorOutcome(converged, message, X.w.copy(), (X.zu - X.zl) / sf,
                                y * dg / sf, float(f), np.asarray(g, dtype=float).copy(),
@@ -335,26 +359,8 @@ def _interior_point(
                 theta_max = 1e4 * max(1.0, theta)
                 theta_min = 1e-4 * max(1.0, theta)
                 new_mu = False
-            accepted = f_type = False
-            while alpha > 1e-14:
-                x_t, s_t = X.w + alpha * dx, S.w + alpha * ds
-                try:
-                    f_t, g_t = ev.f_g(x_t)
-                except RuntimeError:  # an evaluation error (a loop that does not close)
-                    f_t, g_t = np.nan, None
-                if g_t is not None and np.isfinite(f_t) and np.all(np.isfinite(g_t)):
-                    phi_t, theta_t = barrier_and_infeasibility(x_t, s_t, sf * f_t, dg * g_t)
-                    if (np.isfinite(phi_t) and theta_t <= theta_max
-                            and not any(theta_t >= a and phi_t >= b for a, b in filter_)):
-                        switching = slope < 0 and alpha * (-slope) ** 2.3 > theta**1.1
-                        f_type = theta <= theta_min and switching
-                        if f_type:
-                            accepted = phi_t <= phi + 1e-4 * alpha * slope
-                        else:
-                            accepted = theta_t <= (1 - 1e-5) * theta or phi_t <= phi - 1e-5 * theta
-                    if accepted:
-                        break
-                alpha *= 0.5
+            accepted, f_type, alpha, x_t, s_t = filter_line_search(dx, ds, alpha, phi, theta,
+                                                                    slope)
             if accepted:
                 break
             least_delta = max(1e2 * delta, 10.0 ** (retry - 5) * float(np.abs(np.diag(K)).max()))

@@ -450,7 +450,9 @@ def _dips_by_sample(v: np.ndarray, s_dense: np.ndarray, s_samples: np.ndarray) -
     right = np.clip(np.searchsorted(s_samples, s_dense), 0, Nc - 1)  # first sample >= s
     left = np.clip(right - 1, 0, Nc - 1)
     dips = np.zeros((r, Nc))
-    for side in (left, right) if len(s_dense) else ():
+    if not len(s_dense):
+        return dips.reshape(-1, order="F")
+    for side in (left, right):
         # side is non-decreasing: each sample's dense times are one contiguous run, so
         # one reduceat per side (np.maximum.at took 1 ms on 9 rows × 1 991 times).
         first = np.flatnonzero(np.concatenate([[True], side[1:] != side[:-1]]))
