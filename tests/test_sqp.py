@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+import sitstand.optimize.sqp as sqp_module
 from sitstand.optimize.sqp import NlpEvaluators, SQPOptions, _convex_on_active_face, sqp
 from sitstand.scenarios.predict import _numbers, prepare
 from sitstand.scenarios.scenario import load_scenario
@@ -55,6 +56,67 @@ def test_sqp_matches_ipopt_on_a_disc_with_an_indefinite_hessian():
     _, grad, g, J = ev.first_order(out.x)
     assert np.abs(grad + J.T @ out.lam_g + out.lam_x).max() < 5e-8
     assert g[0] == pytest.approx(1.0, abs=1e-8)  # the disc's edge is active (feasibility_tol)
+
+
+def test_finishing_iterations_extend_only_a_run_about_to_converge():
+    """After ``max_iter``, up to ``finishing`` more iterations while the last step was a
+    full one below ``finish_step``: the disc converges at its 7th QP (6 steps)."""
+    ev = _disc_problem()
+    bounds = {"lbx": np.array([0.0, -np.inf]), "ubx": np.array([np.inf, np.inf]),
+              "lbg": np.array([-np.inf]), "ubg": np.array([1.0])}
+    x0, run = np.array([0.1, -0.9]), dict(lam_x=np.zeros(2), lam_g=np.zeros(1))
+    free = sqp(ev, x0, bounds=bounds, **run)
+    assert free.converged and free.iterations == 6
+    cut = sqp(ev, x0, bounds=bounds, options=SQPOptions(max_iter=6, finishing=0), **run)
+    assert not cut.converged and cut.iterations == 6
+    finished = sqp(ev, x0, bounds=bounds, options=SQPOptions(max_iter=6, finishing=3), **run)
+    assert finished.converged
+    np.testing.assert_allclose(finished.x, free.x, atol=1e-12)
+    # Three steps in, the last step is still long: no extension.
+    early = sqp(ev, x0, bounds=bounds, options=SQPOptions(max_iter=3, finishing=3), **run)
+    assert not early.converged and early.iterations == 3
+
+
+def _circle_problem():
+    """Nocedal & Wright's Maratos example (Example 15.4): min 2(x² + y² − 1) − x
+    s.t. x² + y² = 1, the answer (1, 0) with λ = −3/2."""
+    x = ca.SX.sym("x", 2)
+    p = ca.SX.sym("p", 0)
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", 1)
+    f = 2 * (ca.sumsqr(x) - 1) - x[0]
+    g = ca.sumsqr(x)
+    H = ca.triu(ca.hessian(lam_f * f + lam_g * g, x)[0])
+    return NlpEvaluators.of_functions(
+        ca.Function("v", [x, p], [f, g]), ca.Function("gf", [x, p], [f, ca.gradient(f, x)]),
+        ca.Function("jg", [x, p], [g, ca.jacobian(g, x)]),
+        ca.Function("h", [x, p, lam_f, lam_g], [H]), np.zeros(0),
+    )
+
+
+@pytest.mark.parametrize("corrections, alpha", [(0, 0.125), (1, 0.125), (2, 1.0), (4, 1.0)])
+def test_a_second_correction_saves_the_full_step_on_a_curved_constraint(
+        monkeypatch, corrections, alpha):
+    """From (cos 1.2, sin 1.2) on the circle the full SQP step raises the merit (the
+    Maratos effect), and so does it once corrected; corrected twice it is accepted. So
+    the line search corrects while the violation falls, up to MAX_CORRECTIONS times."""
+    ev = _circle_problem()
+    b = {"lbx": np.full(2, -np.inf), "ubx": np.full(2, np.inf), "lbg": np.ones(1),
+         "ubg": np.ones(1)}
+    x = np.array([np.cos(1.2), np.sin(1.2)])
+    dual = np.array([0.0, 0.0, -1.5])
+    f, grad, g, J = ev.first_order(x)
+    H = _convex_on_active_face(ev.lagrangian_hessian(x, dual[2:]), J, dual, 2, 1e-8)
+    sense = np.array([0, 0, 5], dtype=np.int32)  # the row is an equality
+    d, new_dual, _ = sqp_module._qp(H, grad, J, np.concatenate([b["lbx"] - x, b["lbg"] - g]),
+                                    np.concatenate([b["ubx"] - x, b["ubg"] - g]), sense, dual)
+    penalty = 1.1 * float(np.abs(new_dual).max())
+    monkeypatch.setattr(sqp_module, "MAX_CORRECTIONS", corrections)
+    step = sqp_module._line_search(ev, x, d, f, float(grad @ d), penalty, b, H, grad, J, g,
+                                   sense, new_dual)
+    assert step is not None and step[0] == alpha
+    if alpha == 1.0:  # the corrected step is nearer the circle (0.09 off, not 0.87)
+        _, g_new = ev.f_g(step[1])
+        assert abs(g_new[0] - 1.0) < 0.2 * abs(np.sum((x + d) ** 2) - 1.0)
 
 
 @pytest.fixture(scope="module")

@@ -24,8 +24,9 @@ The method (Nocedal & Wright, *Numerical Optimization*, 2nd ed., Algorithm 18.3)
   strictly convex;
 - globalised by backtracking on the ℓ1 merit f + ν‖violation‖₁ (ν ≥ 1.1 max |λ|), where
   a trial point that cannot be evaluated (NaN) is a rejected step;
-- a second-order correction when a full step is rejected (the constraints' curvature
-  would otherwise cut every step in half near the answer: the Maratos effect);
+- second-order corrections when a full step is rejected, repeated while they cut the
+  violation (the constraints' curvature would otherwise cut every step near the answer:
+  the Maratos effect);
 - converged when the step is below ``step_tol`` and the constraints hold to
   ``feasibility_tol``; then the QP's multipliers are the answer's.
 
@@ -45,6 +46,7 @@ import scipy.linalg
 _INFINITY = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense flag of an equality row
 _LEAST_CURVATURE = 1e-6  # of max |Hᵢᵢ|: the Schur complement's floor (_convex_on_active_face)
+MAX_CORRECTIONS = 4  # second-order corrections of a rejected full step (_line_search)
 
 
 class _Buffered:
@@ -160,9 +162,20 @@ class SQPOptions:
             seeded subject changes it saved 3.7 of 13.4 Hessians a re-solve from
             IPOPT's rise and 4.1 of 14.9 from the interior point's (1e-5: 2.6 and 2.9),
             every answer the same to 1e-11.
+        finishing, finish_step: after ``max_iter`` iterations, at most ``finishing``
+            more while the last step was a full one of at most ``finish_step``
+            (‖·‖∞). A run converging quadratically a step or two short of the stopping
+            rule finishes: measured, ‖d‖∞ between 3.6e-8 and 5.0e-5 at iteration 10 in
+            five aided-spring re-solves (of the benchmarks' changes), each a cold
+            solve of ~0.2 s before. A run still travelling does not: those that went on
+            for 15–20 iterations reached other optima. Of the five, two ended at
+            another optimum than the cold solve from the same motion: 0.59 % below it
+            (the best that a cold ``predict`` finds) and 8.9e-5 above it.
     """
 
     max_iter: int = 10
+    finishing: int = 3
+    finish_step: float = 1e-4
     step_tol: float = 1e-8
     resolved_step: float = 1e-6
     feasibility_tol: float = 1e-8
@@ -321,7 +334,11 @@ def sqp(
     penalty = 1.0
     qp_iterations = 0
     reuse = False  # the last iteration's H (see SQPOptions.reuse_step)
-    for iteration in range(options.max_iter):
+    last_step = np.inf  # ‖α d‖∞ of the last iteration
+    iteration = 0
+    while iteration < options.max_iter + options.finishing:
+        if iteration >= options.max_iter and last_step > options.finish_step:
+            break
         if not (np.isfinite(f) and np.all(np.isfinite(grad)) and np.all(np.isfinite(J))):
             return SQPOutcome(False, "not finite", x, dual[:n], dual[n:], f, g, iteration,
                               qp_iterations)
@@ -354,7 +371,8 @@ def sqp(
             return SQPOutcome(False, "line search failed", x, dual[:n], dual[n:], f, g,
                               iteration, qp_iterations)
         alpha, x_new = step
-        reuse = (alpha == 1.0 and np.abs(x_new - x).max() <= options.reuse_step
+        last_step = float(np.abs(x_new - x).max()) if alpha == 1.0 else np.inf
+        reuse = (last_step <= options.reuse_step
                  and np.array_equal(new_dual != 0, dual != 0))
         x = x_new
         dual = dual + alpha * (new_dual - dual)
@@ -363,8 +381,9 @@ def sqp(
         except RuntimeError as error:
             return SQPOutcome(False, f"evaluation failed: {error}", x, dual[:n], dual[n:],
                               np.nan, g, iteration + 1, qp_iterations)
+        iteration += 1
     return SQPOutcome(False, "maximum iterations", x, dual[:n], dual[n:], f, g,
-                      options.max_iter, qp_iterations)
+                      iteration, qp_iterations)
 
 
 def _line_search(
@@ -372,8 +391,8 @@ def _line_search(
     penalty: float, b: dict[str, np.ndarray], H: np.ndarray, grad: np.ndarray,
     J: np.ndarray, g: np.ndarray, sense: np.ndarray, dual: np.ndarray,
 ) -> tuple[float, np.ndarray] | None:
-    """(α, x + α d) with sufficient decrease of the ℓ1 merit, trying a second-order
-    correction of the full step first when the full step is rejected."""
+    """(α, x + α d) with sufficient decrease of the ℓ1 merit, trying second-order
+    corrections of the full step first when the full step is rejected."""
 
     def merit_at(z: np.ndarray) -> float:
         try:
@@ -387,19 +406,31 @@ def _line_search(
     full = x + d
     if merit_at(full) <= merit + decrease:
         return 1.0, full
-    # Second-order correction: the QP again with the rows' values at x + d, so that the
-    # corrected step follows the constraints' curvature.
-    try:
-        _, g_full = ev.f_g(full)
-    except RuntimeError:
-        g_full = None
-    if g_full is not None and np.all(np.isfinite(g_full)):
-        shift = g_full - J @ d
+    # Second-order corrections: the QP again with the rows' values at x + step, so that
+    # the corrected step follows the constraints' curvature; repeated while each cuts
+    # the violation by 1 % or more, at most MAX_CORRECTIONS times (IPOPT's max_soc and
+    # kappa_soc). One was not always enough: on a curved face the first correction can
+    # swap which rows bind and still overshoot (measured on a designer walk's change:
+    # merit +0.033 after one, −0.040 after two, where the step was cut to 1/128 before).
+    step, violation = d, np.inf
+    for _ in range(MAX_CORRECTIONS):
+        try:
+            _, g_step = ev.f_g(x + step)
+        except RuntimeError:
+            break
+        new_violation = _violation(x + step, g_step, b)
+        if not (np.isfinite(new_violation) and new_violation <= 0.99 * violation):
+            break
+        violation = new_violation
+        shift = g_step - J @ step
         lo = np.concatenate([b["lbx"] - x, b["lbg"] - shift])
         hi = np.concatenate([b["ubx"] - x, b["ubg"] - shift])
         corrected, _, _ = _qp(H, grad, J, lo, hi, sense, dual)
-        if corrected is not None and merit_at(x + corrected) <= merit + decrease:
+        if corrected is None:
+            break
+        if merit_at(x + corrected) <= merit + decrease:
             return 1.0, x + corrected
+        step = corrected
     alpha = 0.5
     for _ in range(30):
         trial = x + alpha * d
