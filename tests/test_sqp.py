@@ -77,6 +77,39 @@ def test_finishing_iterations_extend_only_a_run_about_to_converge():
     assert not early.converged and early.iterations == 3
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_the_screened_qp_is_the_whole_qp(seed):
+    """``_qp`` gives DAQP first only the rows near their bounds, then adds the left-out
+    rows the answer violates: the same step and multipliers as DAQP on every row. Built
+    so that a left-out row must bind: the near rows hold at the unconstrained minimiser
+    d*, 20 far ones do not (so the QP on the near rows alone would answer d*)."""
+    import daqp
+
+    rng = np.random.default_rng(seed)
+    n, m = 8, 300
+    B = rng.standard_normal((n, n))
+    H = B @ B.T + 0.1 * np.eye(n)
+    grad = 100.0 * rng.standard_normal(n)
+    free = -np.linalg.solve(H, grad)
+    J = rng.standard_normal((m, n))
+    J *= -np.sign(J @ free)[:, None]  # every row decreases towards d* ...
+    far = np.arange(m) < 20
+    J[far] *= -1.0  # ... but the far ones, which d* violates
+    slack = np.where(far, rng.uniform(0.3, 0.9, m) * (J @ free), rng.choice([1e-5, 1.0], size=m))
+    assert np.all(slack[far] / np.abs(J[far]).sum(axis=1) > sqp_module._SCREEN)
+    lo = np.concatenate([np.full(n, -1e3), np.full(m, -np.inf)])
+    hi = np.concatenate([np.full(n, 1e3), slack])
+    sense = np.zeros(n + m, dtype=np.int32)
+    dual = np.zeros(n + m)
+    d, lam, _ = sqp_module._qp(H, grad, J, lo, hi, sense, dual)
+    reference, _, flag, info = daqp.solve(H, grad, J, np.minimum(hi, 1e30),
+                                          np.maximum(lo, -1e30), sense, dual_start=dual)
+    assert flag >= 1 and d is not None
+    assert (np.abs(info["lam"][n:][far]) > 0).any()  # a row left out at first binds
+    np.testing.assert_allclose(d, reference, atol=1e-9)
+    np.testing.assert_allclose(lam, info["lam"], atol=1e-7)
+
+
 def _circle_problem():
     """Nocedal & Wright's Maratos example (Example 15.4): min 2(x² + y² − 1) − x
     s.t. x² + y² = 1, the answer (1, 0) with λ = −3/2."""

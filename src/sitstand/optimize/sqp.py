@@ -47,6 +47,7 @@ _INFINITY = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense flag of an equality row
 _LEAST_CURVATURE = 1e-6  # of max |Hᵢᵢ|: the Schur complement's floor (_convex_on_active_face)
 MAX_CORRECTIONS = 4  # second-order corrections of a rejected full step (_line_search)
+_SCREEN = 1e-3  # a QP's first rows: those within this step of a bound (_qp)
 
 
 class _Buffered:
@@ -281,16 +282,42 @@ def _convexified(H: np.ndarray, floor: float) -> np.ndarray:
 
 def _qp(H: np.ndarray, grad: np.ndarray, J: np.ndarray, lo: np.ndarray, hi: np.ndarray,
         sense: np.ndarray, dual: np.ndarray) -> tuple[np.ndarray | None, np.ndarray, int]:
-    """DAQP on min ½dᵀHd + gradᵀd, lo ≤ [I; J] d ≤ hi; (d, multipliers, iterations)."""
+    """DAQP on min ½dᵀHd + gradᵀd, lo ≤ [I; J] d ≤ hi; (d, multipliers, iterations).
+
+    On the rows that can bind only: DAQP's set-up is linear in the rows (0.44 ms for the
+    aided-spring's 1 800, most of them far from their bounds). So it first sees the rows
+    with a multiplier or within ``_SCREEN`` of a bound (in the row's own units scaled by
+    its ℓ1 norm: the step ‖d‖∞ that could reach it); then every row left out is checked
+    at the answer, the violated ones join and it solves again, from its multipliers,
+    until none is. The answer is the whole QP's: the rows left out hold with zero
+    multipliers, which completes its KKT conditions (H positive definite: unique).
+    """
     import daqp
 
-    d, _, flag, info = daqp.solve(
-        H, grad, J, np.minimum(hi, _INFINITY), np.maximum(lo, -_INFINITY), sense,
-        dual_start=dual,
-    )
-    if flag < 1:
-        return None, dual, int(info.get("iterations", 0))
-    return np.asarray(d), np.asarray(info["lam"]), int(info["iterations"])
+    n = len(grad)
+    hi, lo = np.minimum(hi, _INFINITY), np.maximum(lo, -_INFINITY)
+    lo_g, hi_g = lo[n:], hi[n:]
+    reach = np.minimum(hi_g, -lo_g) / np.maximum(np.abs(J).sum(axis=1), 1e-300)
+    keep = (reach <= _SCREEN) | (dual[n:] != 0) | (sense[n:] == _EQUALITY)
+    iterations = 0
+    while True:
+        rows = np.flatnonzero(keep)
+        picked = np.concatenate([np.arange(n), n + rows])
+        d, _, flag, info = daqp.solve(H, grad, J[rows], hi[picked], lo[picked],
+                                      sense[picked], dual_start=dual[picked])
+        iterations += int(info.get("iterations", 0))
+        if flag < 1:
+            return None, dual, iterations
+        d = np.asarray(d)
+        lin = J @ d
+        joining = ~keep & ((lin > hi_g) | (lin < lo_g))
+        if not joining.any():
+            lam = np.zeros_like(dual)
+            lam[picked] = info["lam"]
+            return d, lam, iterations
+        dual = dual.copy()
+        dual[picked] = info["lam"]
+        keep |= joining
 
 
 def sqp(
