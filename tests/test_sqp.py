@@ -58,6 +58,20 @@ def test_sqp_matches_ipopt_on_a_disc_with_an_indefinite_hessian():
     assert g[0] == pytest.approx(1.0, abs=1e-8)  # the disc's edge is active (feasibility_tol)
 
 
+def test_first_order_is_kept_for_the_same_point_until_the_parameters_change():
+    ev = _disc_problem()
+    x = np.array([0.3, 0.4])
+    f, grad, g, J = ev.first_order(x)
+    assert ev.first_order(x.copy())[1] is grad  # kept, not evaluated again
+    with pytest.raises(ValueError):
+        grad[0] = 1.0  # read-only: a caller cannot change what the next one is given
+    assert ev.first_order(x + 1e-12)[1] is not grad
+    ev.set_parameters(np.array([0.0, 0.0]))  # (a, b) = 0: f = |x|² − 0.5 x y
+    f0, grad0, _, _ = ev.first_order(x)
+    assert f0 == pytest.approx(0.25 - 0.06)
+    np.testing.assert_allclose(grad0, [0.6 - 0.2, 0.8 - 0.15])
+
+
 def test_finishing_iterations_extend_only_a_run_about_to_converge():
     """After ``max_iter``, up to ``finishing`` more iterations while the last step was a
     full one below ``finish_step``: the disc converges at its 7th QP (6 steps)."""

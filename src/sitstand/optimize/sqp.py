@@ -82,6 +82,13 @@ class NlpEvaluators:
 
     Built from a structured :class:`~sitstand.optimize.nlp.CompiledProblem`
     (``derivative_options``: ``grad_f``, ``jac_g``, ``hess_lag``).
+
+    The last first-order evaluation is kept, with the point it was taken at, until the
+    parameters change: the back-off's next solve starts where the last one ended (the
+    same x, the bounds moved), with what the last one's final iteration evaluated. (The
+    last Hessian too, as a chord step, was tried: 1.3 ms a solve, but it moved where
+    the spring preset's relaxed back-off ended, and the interior point then stalled
+    from there on the full problem.)
     """
 
     value: _Buffered  # (x, p) -> (f, g)
@@ -93,6 +100,8 @@ class NlpEvaluators:
     hess_cols: np.ndarray
     m: int
     n: int
+    _first: tuple[np.ndarray, tuple[float, np.ndarray, np.ndarray, np.ndarray]] | None = None
+    """(x, :meth:`first_order` at x) of the last call, or None."""
 
     @classmethod
     def of(cls, compiled: Any, p: np.ndarray) -> NlpEvaluators:
@@ -118,18 +127,26 @@ class NlpEvaluators:
     def set_parameters(self, p: np.ndarray) -> None:
         for f in (self.value, self.gradient, self.jacobian, self.hessian):
             f.inputs[1][:] = p
+        self._first = None
 
     def f_g(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         f, g = self.value(x)
         return float(f[0]), g.copy()
 
     def first_order(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """f, ∇f (n,), g (m,), J (m, n) dense."""
+        """f, ∇f (n,), g (m,), J (m, n) dense; read-only arrays (kept for the next call
+        at the same x: 0.55 ms for the aided-spring's)."""
+        if self._first is not None and np.array_equal(self._first[0], x):
+            return self._first[1]
         f, grad = self.gradient(x)
         g, nz = self.jacobian(x)
         J = np.zeros(self.m * self.n)
         J[self.jac_index] = nz
-        return float(f[0]), grad.copy(), g.copy(), J.reshape(self.m, self.n)
+        out = (float(f[0]), grad.copy(), g.copy(), J.reshape(self.m, self.n))
+        for array in out[1:]:
+            array.flags.writeable = False
+        self._first = (np.array(x, dtype=float), out)
+        return out
 
     def lagrangian_hessian(self, x: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
         """∇²(f + λ_gᵀ g) (n, n), symmetric."""
@@ -303,7 +320,7 @@ def _qp(H: np.ndarray, grad: np.ndarray, J: np.ndarray, lo: np.ndarray, hi: np.n
     while True:
         rows = np.flatnonzero(keep)
         picked = np.concatenate([np.arange(n), n + rows])
-        d, _, flag, info = daqp.solve(H, grad, J[rows], hi[picked], lo[picked],
+        d, _, flag, info = daqp.solve(H, np.array(grad), J[rows], hi[picked], lo[picked],
                                       sense[picked], dual_start=dual[picked])
         iterations += int(info.get("iterations", 0))
         if flag < 1:
