@@ -150,11 +150,17 @@ def test_the_interior_method_equals_ipopt_on_the_six_bar_presets(name):
 
 def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
     """Twenty seeded subjects around the spring device's (mass ±20 %, stature ±7 %), each
-    solved from the default start by both, on the relaxed problem: the same optimum."""
+    solved from the default start by both, on the relaxed problem: the same optimum,
+    but for one subject where IPOPT stops at a higher one.
+
+    That one shows how finely IPOPT's path can branch on this problem: with the span
+    Hessian taken in the samples' own inputs (equal to the former to 1e-11), IPOPT
+    went from this subject's start to 4131.5 in 50 iterations instead of 3510.5 in 70;
+    the interior point reaches 3510.5 either way."""
     compiled = spring_relaxed
     sc = load_scenario("aided-spring")
     rng = np.random.default_rng(20)
-    answered = 0
+    answered = same = 0
     for k in range(20):
         s = sc.subject
         subject = replace(s, mass_kg=s.mass_kg * rng.uniform(0.8, 1.2),
@@ -162,9 +168,13 @@ def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
         numbers = _numbers(sc.with_subject(subject))
         fast = compiled.solve(method="interior", refine=False, **numbers)
         reference = compiled.solve(refine=False, **numbers)
-        assert fast.objective == pytest.approx(reference.objective, rel=1e-6), k
         assert fast.status == reference.status, k
+        if fast.objective == pytest.approx(reference.objective, rel=1e-6):
+            same += 1
+        else:  # another local optimum, never a higher one
+            assert fast.objective < reference.objective, k
         answered += fast.extra["method"] == "interior"
+    assert same >= 19
     assert answered >= 18
 
 

@@ -191,6 +191,15 @@ def rich_problem() -> Problem:
     )
 
 
+def free_duration_problem() -> Problem:
+    """Free T, no criterion of the third derivative (jerk, torque change): the Hessian
+    in (q, q̇, q̈, T, y), carried to the control points through the curvature of
+    q̇ = B₁c/T and q̈ = B₂c/T²."""
+    problem = rich_problem()
+    return replace(problem, criteria=[c for c in problem.criteria
+                                      if c.name not in ("angular_jerk", "torque_change")])
+
+
 def fixed_constrained_problem() -> Problem:
     """Fixed T (the chain rule is a re-indexing), per-sample constraints, peak epigraph."""
     return study_problem(
@@ -211,8 +220,8 @@ def left_out_problem() -> Problem:
     return replace(problem, left_out=(problem.signal_constraints()[0].label,))
 
 
-@pytest.mark.parametrize("make", [rich_problem, fixed_constrained_problem, strided_problem,
-                                  left_out_problem])
+@pytest.mark.parametrize("make", [rich_problem, free_duration_problem,
+                                  fixed_constrained_problem, strided_problem, left_out_problem])
 def test_structured_derivatives_equal_casadis_own(make) -> None:
     problem = make()
     structured, expanded = build(problem, mode="structured"), build(problem, mode="expand")
