@@ -33,6 +33,18 @@ def test_basis_and_derivatives_match_scipy(segments: int) -> None:
     assert np.allclose(ours[1].sum(axis=1), 0.0, atol=1e-10)
 
 
+@pytest.mark.parametrize("segments", [1, 4, 16])
+def test_the_basis_of_many_times_is_that_of_each_time_alone(segments: int) -> None:
+    """The basis is evaluated for all times at once (A2.3 elementwise): the same numbers,
+    bit for bit, as one time at a time, on the knots and at both ends too."""
+    spline = ClampedCubicBSpline(segments)
+    s = np.concatenate([[0.0, 1.0], spline.knots[4:-4], np.linspace(0, 1, 97),
+                        np.random.default_rng(5).uniform(size=40)])
+    together = spline.basis_all(s)
+    alone = np.stack([spline.basis_all(s[i : i + 1])[:, 0] for i in range(len(s))], axis=1)
+    np.testing.assert_array_equal(together, alone)
+
+
 def test_time_derivatives_match_finite_differences() -> None:
     rng = np.random.default_rng(1)
     spline = ClampedCubicBSpline(8)
