@@ -320,6 +320,7 @@ def _qp(H: np.ndarray, grad: np.ndarray, J: np.ndarray, lo: np.ndarray, hi: np.n
     while True:
         rows = np.flatnonzero(keep)
         picked = np.concatenate([np.arange(n), n + rows])
+        # (a copy of grad: DAQP takes writable arrays, and first_order's are read-only)
         d, _, flag, info = daqp.solve(H, np.array(grad), J[rows], hi[picked], lo[picked],
                                       sense[picked], dual_start=dual[picked])
         iterations += int(info.get("iterations", 0))

@@ -87,7 +87,7 @@ def local_sample_functions(
     rows = ca.reshape(b, DEGREE + 1, 4).T  # (4 orders, 4 functions)
     derivs = [ca.mtimes(rows[k, :], c_loc).T / T**k for k in range(4)]
     L, G, E = sample_fn(derivs[0], derivs[1], derivs[2], derivs[3], s * T, p, y)
-    phi = T * wq * ca.dot(ca.DM(criteria_weights), L) if L.numel() else ca.SX(0)
+    phi = _sample_objective(L, T, wq, criteria_weights)
     GE = ca.vertcat(G, E)
     n_rows = G.numel()
     imposed = np.arange(n_rows) if imposed is None else np.asarray(imposed, dtype=int)
@@ -129,6 +129,11 @@ def local_sample_functions(
                            n_rows, imposed)
 
 
+def _sample_objective(L: Any, T: Any, wq: Any, criteria_weights: np.ndarray) -> Any:
+    """One sample's share of the objective: T · (quadrature weight) · Σ wₖ Lₖ."""
+    return T * wq * ca.dot(ca.DM(criteria_weights), L) if L.numel() else ca.SX(0)
+
+
 def _lagrangian_hessian(
     sample_fn: ca.Function, derivs: list[Any], T: Any, y: Any, ul: Any, s: Any, p: Any,
     wq: Any, sigma: Any, lam: Any, criteria_weights: np.ndarray, free_T: bool,
@@ -140,7 +145,7 @@ def _lagrangian_hessian(
     ∇²ℓ = Bᵀ ∇²_v ℓ B + Σᵢ ∂ℓ/∂vᵢ ∇²vᵢ, with B = ∂v/∂ul (the basis values over T^k;
     the second term only where T is free). Forward-over-reverse costs one sweep per
     variable, so v's 10 (the six-bar: 3 joints, no jerk, one design variable) against
-    ul's 13 made the six-bar's span Hessian 27.8k operations instead of 45.8k. The
+    ul's 13 made the six-bar's per-sample Hessian 30.0k operations instead of 45.8k. The
     same Hessian, not an approximation: the tests compare it with CasADi's own.
     """
     n = derivs[0].numel()
@@ -155,7 +160,7 @@ def _lagrangian_hessian(
     T_v = v[orders * n] if free_T else T
     y_v = v[orders * n + int(free_T) :]
     L, G, E = sample_fn(parts[0], parts[1], parts[2], parts[3], s * T_v, p, y_v)
-    phi = T_v * wq * ca.dot(ca.DM(criteria_weights), L) if L.numel() else ca.SX(0)
+    phi = _sample_objective(L, T_v, wq, criteria_weights)
     H_v, grad_v = ca.hessian(sigma * phi + ca.dot(lam, ca.vertcat(G, E)), v)
     H_v, grad_v = (ca.substitute(e, v, v_map) for e in (H_v, grad_v))
     B = ca.jacobian(v_map, ul)
