@@ -63,6 +63,16 @@ def test_a_good_motion_passes_every_check() -> None:
                                          "joint ranges"}
 
 
+def test_a_check_as_a_dict_is_what_dataclasses_asdict_gives() -> None:
+    from dataclasses import asdict
+
+    for check in run_audit(*good_signals()):
+        out = check.as_dict()
+        assert out == asdict(check)
+        if isinstance(check.limit, list):
+            assert out["limit"] is not check.limit  # a copy, as asdict's
+
+
 def test_feet_pulling_on_the_floor_fail_at_the_right_time() -> None:
     t, q, s = good_signals()
     s["grf"][7, 1] = -50.0
