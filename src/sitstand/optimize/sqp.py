@@ -439,17 +439,20 @@ def _line_search(
     """(α, x + α d) with sufficient decrease of the ℓ1 merit, trying second-order
     corrections of the full step first when the full step is rejected."""
 
-    def merit_at(z: np.ndarray) -> float:
+    def at(z: np.ndarray) -> tuple[float, float, np.ndarray | None]:
+        """(ℓ1 merit, violation, g) at z; (inf, inf, None) where it cannot be evaluated."""
         try:
             fz, gz = ev.f_g(z)
         except RuntimeError:
-            return np.inf
-        value = fz + penalty * _violation(z, gz, b)
-        return value if np.isfinite(value) else np.inf
+            return np.inf, np.inf, None
+        violation = _violation(z, gz, b)
+        value = fz + penalty * violation
+        return (value if np.isfinite(value) else np.inf), violation, gz
 
     decrease = 1e-4 * min(slope, 0.0)
     full = x + d
-    if merit_at(full) <= merit + decrease:
+    value, new_violation, g_step = at(full)
+    if value <= merit + decrease:
         return 1.0, full
     # Second-order corrections: the QP again with the rows' values at x + step, so that
     # the corrected step follows the constraints' curvature; repeated while each cuts
@@ -459,12 +462,8 @@ def _line_search(
     # merit +0.033 after one, −0.040 after two, where the step was cut to 1/128 before).
     step, violation = d, np.inf
     for _ in range(MAX_CORRECTIONS):
-        try:
-            _, g_step = ev.f_g(x + step)
-        except RuntimeError:
-            break
-        new_violation = _violation(x + step, g_step, b)
-        if not (np.isfinite(new_violation) and new_violation <= 0.99 * violation):
+        if g_step is None or not (np.isfinite(new_violation)
+                                  and new_violation <= 0.99 * violation):
             break
         violation = new_violation
         shift = g_step - J @ step
@@ -473,13 +472,14 @@ def _line_search(
         corrected, _, _ = _qp(H, grad, J, lo, hi, sense, dual)
         if corrected is None:
             break
-        if merit_at(x + corrected) <= merit + decrease:
+        value, new_violation, g_step = at(x + corrected)
+        if value <= merit + decrease:
             return 1.0, x + corrected
         step = corrected
     alpha = 0.5
     for _ in range(30):
         trial = x + alpha * d
-        if merit_at(trial) <= merit + alpha * decrease:
+        if at(trial)[0] <= merit + alpha * decrease:
             return alpha, trial
         alpha *= 0.5
     return None

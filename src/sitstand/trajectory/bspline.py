@@ -90,7 +90,7 @@ def _ders_basis(knots: np.ndarray, span: np.ndarray, u: np.ndarray, nd: int) -> 
     book's scalar operation done elementwise over the N parameters, in the same order:
     the same numbers as the scalar loop it replaced (compared bit for bit on 20 grids of
     1 to 40 spans, knots and ends included), and each time's independent of the others
-    (tested); 0.8 ms instead of 14–39 ms for the audit's 1 991 times."""
+    (tested); 0.8 ms instead of 39 ms for the audit's 1 991 times."""
     p = DEGREE
     N = len(u)
     ndu = np.zeros((p + 1, p + 1, N))
