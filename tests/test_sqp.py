@@ -244,3 +244,28 @@ def test_the_convexification_changes_nothing_on_the_active_face():
     P = B @ B.T + np.eye(n - 2)
     well = Z @ P @ Z.T + Y @ np.diag([4.0, 3.0]) @ Y.T
     np.testing.assert_array_equal(_convex_on_active_face(well, J, dual, n, 1e-8), well)
+
+
+def test_the_reflection_is_skipped_only_where_it_would_change_nothing():
+    """``_convexified``: H itself when every eigenvalue is above the floor (the Cholesky
+    test), which the eigendecomposition's route gives back only to rounding; the
+    reflection where one is not (negative, or positive below the floor)."""
+    rng = np.random.default_rng(8)
+    Q, _ = np.linalg.qr(rng.standard_normal((7, 7)))
+    floor = 1e-8
+
+    def reflected(values):  # the eigendecomposition's route, written out
+        H = (Q * values) @ Q.T
+        lowest = floor * max(np.abs(values).max(), 1.0)
+        return H, (Q * np.maximum(np.abs(values), lowest)) @ Q.T
+
+    H, expected = reflected(np.array([1e6, 3e4, 50.0, 2.0, 1.0, 0.3, 1e-1]))
+    assert sqp_module._convexified(H, floor) is H
+    np.testing.assert_allclose(H, expected, rtol=0, atol=1e-9)
+    for values in ([1e6, 3e4, 50.0, 2.0, 1.0, 0.3, -40.0],  # indefinite: reflected
+                   [1e6, 3e4, 50.0, 2.0, 1.0, 0.3, 1e-4]):  # below the floor: lifted
+        H, expected = reflected(np.array(values))
+        out = sqp_module._convexified(H, floor)
+        assert out is not H
+        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-8 * 1e6)
+        assert np.linalg.eigvalsh(out).min() >= 0.99 * floor * 1e6
