@@ -1,9 +1,10 @@
 """The dense interior point of cold solves (:mod:`sitstand.optimize.interior`).
 
 Checked against IPOPT on a closed-form problem (a disc, an indefinite Lagrangian Hessian
-at the start, a fixed variable), against IPOPT on the aided-spring rise from its default
-start (the same optimum), by the first-order conditions with its own multipliers, and its
-fallback: a run that does not converge hands over to IPOPT from the same start.
+at the start, a fixed variable), against IPOPT on the aided-spring and the aided rise
+from their default starts (the same optimum, on the presets and 20 subjects around each),
+by the first-order conditions with its own multipliers, and its fallback: a run that does
+not converge hands over to IPOPT from the same start.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from sitstand.optimize import random_starts, solve_starts
 from sitstand.optimize.interior import InteriorOptions, interior_point
 from sitstand.optimize.solve import initial_x
 from sitstand.optimize.sqp import NlpEvaluators
-from sitstand.scenarios.predict import _numbers, prepare, solve_method
+from sitstand.scenarios.predict import _motion, _numbers, prepare, seeded_method, solve_method
 from sitstand.scenarios.scenario import load_scenario
 
 
@@ -138,7 +139,7 @@ def test_the_interior_method_equals_ipopt_on_the_six_bar_presets(name):
     and the same validity verdict."""
     sc = replace(load_scenario(name), starts=1)
     predictor = prepare(sc)
-    assert solve_method(sc) == ("interior" if name == "aided-spring" else "ipopt")  # auto
+    assert solve_method(sc) == "interior"  # auto
     fast = predictor.predict(replace(sc, solver="interior"), processes=1)
     reference = predictor.predict(replace(sc, solver="ipopt"), processes=1)
     assert fast.summary["solver"]["method"] == "interior"
@@ -197,3 +198,67 @@ def test_the_seeded_starts_of_the_spring_preset(spring_relaxed):
     for a, b in zip(fast, reference):
         assert a.success and b.success
         assert a.objective == pytest.approx(b.objective, rel=1e-6)
+
+
+def test_auto_chooses_by_device_and_start():
+    """``"auto"``: the interior point for the six-bar with the spring or the pushing
+    device, IPOPT for the rest and for the pushing device's seeded starts (far from
+    feasible: the interior point has no restoration phase); an explicit solver is kept."""
+    methods = {name: (solve_method(load_scenario(name)), seeded_method(load_scenario(name)))
+               for name in ("unaided", "aided", "aided-spring", "knee-assist", "helper")}
+    assert methods == {"unaided": ("ipopt", "ipopt"), "aided": ("interior", "ipopt"),
+                       "aided-spring": ("interior", "interior"),
+                       "knee-assist": ("ipopt", "ipopt"), "helper": ("ipopt", "ipopt")}
+    aided = load_scenario("aided")
+    for solver in ("ipopt", "interior"):
+        sc = replace(aided, solver=solver)
+        assert solve_method(sc) == seeded_method(sc) == solver
+
+
+@pytest.fixture(scope="module")
+def pushing():
+    sc = load_scenario("aided")
+    return prepare(sc), sc
+
+
+def test_the_pushing_devices_prediction_by_start(pushing):
+    """The aided preset's prediction with three starts: the default start by the interior
+    point, the seeded ones by IPOPT; the best equal to IPOPT's alone (to 1e-6)."""
+    predictor, sc = pushing
+    sc = replace(sc, starts=3)
+    fast = predictor.predict(sc, processes=1)
+    reference = predictor.predict(replace(sc, solver="ipopt"), processes=1)
+    assert [r.extra["method"] for r in fast.results] == ["interior", "ipopt", "ipopt"]
+    assert fast.best.objective == pytest.approx(reference.best.objective, rel=1e-6)
+    assert fast.success == reference.success
+
+
+def test_the_interior_point_equals_ipopt_on_20_subjects_with_the_pushing_device(pushing):
+    """Twenty seeded subjects around the pushing device's preset (mass ±20 %, stature
+    ±7 %), from the default start: the relaxed problem (the prediction's first solve), and
+    for every fourth the full problem from the relaxed optimum (where the feet's rows
+    bind). All 25 at IPOPT's optimum to 1e-6 when this was written, all answered by the
+    interior point, in 5.8 s against IPOPT's 13.1 s for the relaxed ones."""
+    predictor, sc = pushing
+    rng = np.random.default_rng(20)
+    answered = same = 0
+    for k in range(20):
+        s = sc.subject
+        subject = replace(s, mass_kg=s.mass_kg * rng.uniform(0.8, 1.2),
+                          height_m=s.height_m * rng.uniform(0.93, 1.07))
+        numbers = _numbers(sc.with_subject(subject))
+        problems = [(predictor.relaxed.compiled, None)]
+        if k % 4 == 0:
+            relaxed = predictor.relaxed.compiled.solve(method="interior", **numbers)
+            problems.append((predictor.compiled, _motion(relaxed)))
+        for compiled, start in problems:
+            fast = compiled.solve(initial=start, method="interior", refine=False, **numbers)
+            reference = compiled.solve(initial=start, refine=False, **numbers)
+            assert fast.status == reference.status, k
+            if fast.objective == pytest.approx(reference.objective, rel=1e-6):
+                same += 1
+            else:  # another local optimum, never a higher one
+                assert fast.objective < reference.objective, k
+            answered += fast.extra["method"] == "interior"
+    assert same >= 24  # 25 of 25 measured: one to spare, as rounding moves IPOPT's path
+    assert answered >= 24

@@ -279,7 +279,8 @@ class Predictor:
             seeded = random_starts(compiled, n_starts - 1, sc.seed, args=args)
             jobs += [(k, x0, None) for k, x0 in enumerate(seeded)]
         jobs += [(None, initial_x(compiled, motion, args), label) for label, motion in others]
-        return solve_starts(compiled, jobs, processes, method=solve_method(sc), **numbers)[0]
+        return solve_starts(compiled, jobs, processes, method=solve_method(sc),
+                            seeded_method=seeded_method(sc), **numbers)[0]
 
     def evaluate(self, prediction: Prediction, s: np.ndarray) -> dict[str, Any]:
         """A prediction's solved motion and every signal at normalised times ``s``.
@@ -347,23 +348,39 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
 
 def solve_method(sc: Scenario) -> str:
     """How ``sc``'s starts are solved (``Scenario.solver``, the ``method`` of
-    :func:`~sitstand.optimize.solve.solve`).
+    :func:`~sitstand.optimize.solve.solve`); the seeded random starts may differ
+    (:func:`seeded_method`).
 
     ``"auto"`` is the dense interior point (:mod:`sitstand.optimize.interior`; IPOPT
-    where it does not converge) for the six-bar with the spring device, where IPOPT's
-    iterations are 13-17 ms on 1 800 rows, and IPOPT for the rest. The unaided rise's
-    IPOPT solves of 10-20 iterations (about 1 ms each) are faster than the interior
-    point's; from the armrests' default start the interior point reached another local
-    optimum (7 606 against IPOPT's 7 058, the relaxed problem); and with the pushing
-    device (``force = "push"``) it failed from 6 of 6 seeded starts (it has no
-    restoration phase), so that IPOPT solved them again: the aided preset's prediction
-    took 7.5-8.0 s against IPOPT's 6.8-7.1 s, where the spring device's took 2.4-2.5 s
-    against 3.0 s. Measured in ``docs/speed.md``.
+    where it does not converge) for the six-bar with the spring or the pushing device,
+    where IPOPT's iterations are 7-17 ms on 1 000-1 800 rows, and IPOPT for the rest.
+    The unaided rise's IPOPT solves of 10-20 iterations (about 1 ms each) are faster
+    than the interior point's; from the armrests' default start the interior point
+    reached another local optimum (7 606 against IPOPT's 7 058, the relaxed problem).
+    With the pushing device, measured on 20 subjects around its preset (mass ±20 %,
+    stature ±7 %), from the default start on the relaxed problem: the same optimum as
+    IPOPT's in 20 of 20 (to 1e-6), 5.8 s against 13.1 s in all; and the full problem
+    from the relaxed optimum, 10 of 10, 2.1 s against 6.0 s. Measured in
+    ``docs/speed.md``.
     """
     if sc.solver != "auto":
         return sc.solver
-    spring = sc.model == "human-device" and sc.device is not None and sc.device.force == "spring"
-    return "interior" if spring else "ipopt"
+    device = sc.device if sc.model == "human-device" else None
+    return "interior" if device is not None and device.force in ("spring", "push") else "ipopt"
+
+
+def seeded_method(sc: Scenario) -> str:
+    """How ``sc``'s seeded random starts are solved: as :func:`solve_method`, but for the
+    pushing device under ``"auto"``, IPOPT. Those starts are far from feasible (the
+    loop's rows violated by orders of magnitude): the interior point, which has no
+    restoration phase, crawled from 6 of 6 and handed them to IPOPT, so that the aided
+    preset's prediction took 7.5-8.0 s against IPOPT's 6.8-7.1 s; IPOPT took 240-380
+    iterations from each (2-3.6 s). The spring device's seeded starts are the interior
+    point's (7 of 8 converge; the other crawls and goes to IPOPT)."""
+    method = solve_method(sc)
+    if sc.solver == "auto" and sc.device is not None and sc.device.force == "push":
+        return "ipopt"
+    return method
 
 
 def _start_name(result: SolveResult) -> str:

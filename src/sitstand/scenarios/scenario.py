@@ -198,7 +198,8 @@ class Scenario:
         solver: how each start is solved: ``"ipopt"`` (the reference), ``"interior"``
             (the dense interior point first, IPOPT where it does not converge:
             :mod:`sitstand.optimize.interior`) or ``"auto"`` (default: the interior
-            point for the six-bar with the spring device, IPOPT otherwise;
+            point for the six-bar with the spring or the pushing device, IPOPT
+            otherwise and for the pushing device's seeded starts;
             :func:`sitstand.scenarios.predict.solve_method`, ``docs/speed.md``).
         design_goal: what ``sitstand design`` designs the device for (``[design] goal``;
             :mod:`sitstand.scenarios.goals`); not part of a prediction.
