@@ -17,10 +17,10 @@ import pytest
 
 from sitstand.errors import InputError
 from sitstand.optimize import random_starts, solve_starts
-from sitstand.optimize.interior import InteriorOptions, interior_point
+from sitstand.optimize.interior import InteriorOptions, _restored, interior_point
 from sitstand.optimize.solve import initial_x
 from sitstand.optimize.sqp import NlpEvaluators
-from sitstand.scenarios.predict import _motion, _numbers, prepare, seeded_method, solve_method
+from sitstand.scenarios.predict import _motion, _numbers, prepare, solve_method
 from sitstand.scenarios.scenario import load_scenario
 
 
@@ -76,6 +76,19 @@ def test_interior_point_that_cannot_progress_says_so():
     assert (out.converged, out.message, out.iterations) == (False, "crawling (short steps)", 2)
     with pytest.raises(ValueError, match="equality rows"):
         interior_point(ev, np.zeros(3), {**bounds, "lbg": np.array([1.0, -1.0])})
+
+
+def test_the_restoration_makes_a_far_start_feasible_within_the_bounds():
+    """On the disc: from (6, −8) (the disc's row at 100 against ≤ 1, the difference row
+    at 14 against ≤ 3) to a point where both rows hold, x ≥ 0 and z fixed kept; from a
+    feasible start nothing moves (None, no step)."""
+    ev, bounds, _ = _disc()
+    x, steps = _restored(ev, np.array([6.0, -8.0, 0.25]), bounds, 60)
+    assert x is not None and 0 < steps <= 60
+    _, g = ev.f_g(x)
+    assert np.all(g <= bounds["ubg"] + 1e-6) and np.all(g >= bounds["lbg"] - 1e-6)
+    assert x[0] >= 0.0 and x[2] == 0.25
+    assert _restored(ev, np.array([0.1, 0.2, 0.25]), bounds, 60) == (None, 0)
 
 
 @pytest.fixture(scope="module")
@@ -180,10 +193,11 @@ def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
 
 
 def test_the_seeded_starts_of_the_spring_preset(spring_relaxed):
-    """The relaxed problem's 8 starts of an aided-spring prediction: 7 are the interior
-    point's, at the optimum IPOPT reaches from them; the one far from feasible crawls and
-    hands over to IPOPT. Before the line search's retry (``InteriorOptions.retries``) one
-    more failed (a nearly singular step at iteration 100), and before the crawl rule
+    """The relaxed problem's 8 starts of an aided-spring prediction: all 8 are the
+    interior point's, at the optimum IPOPT reaches from them. The one far from feasible
+    crawls and is begun again from its start made feasible (``restoration``); before,
+    it handed over to IPOPT. Before the line search's retry (``InteriorOptions.retries``)
+    one more failed (a nearly singular step at iteration 100), and before the crawl rule
     (``crawl``) the first failure took 187 iterations."""
     compiled = spring_relaxed
     sc = load_scenario("aided-spring")
@@ -194,25 +208,21 @@ def test_the_seeded_starts_of_the_spring_preset(spring_relaxed):
     assert len(jobs) == 8
     fast, _ = solve_starts(compiled, jobs, 2, method="interior", **_numbers(sc))
     reference, _ = solve_starts(compiled, jobs, 2, method="ipopt", **_numbers(sc))
-    assert [r.extra["method"] for r in fast].count("interior") == 7
+    assert [r.extra["method"] for r in fast].count("interior") == 8
     for a, b in zip(fast, reference):
         assert a.success and b.success
         assert a.objective == pytest.approx(b.objective, rel=1e-6)
 
 
-def test_auto_chooses_by_device_and_start():
+def test_auto_chooses_by_device():
     """``"auto"``: the interior point for the six-bar with the spring or the pushing
-    device, IPOPT for the rest and for the pushing device's seeded starts (far from
-    feasible: the interior point has no restoration phase); an explicit solver is kept."""
-    methods = {name: (solve_method(load_scenario(name)), seeded_method(load_scenario(name)))
+    device, IPOPT for the rest; an explicit solver is kept."""
+    methods = {name: solve_method(load_scenario(name))
                for name in ("unaided", "aided", "aided-spring", "knee-assist", "helper")}
-    assert methods == {"unaided": ("ipopt", "ipopt"), "aided": ("interior", "ipopt"),
-                       "aided-spring": ("interior", "interior"),
-                       "knee-assist": ("ipopt", "ipopt"), "helper": ("ipopt", "ipopt")}
-    aided = load_scenario("aided")
+    assert methods == {"unaided": "ipopt", "aided": "interior", "aided-spring": "interior",
+                       "knee-assist": "ipopt", "helper": "ipopt"}
     for solver in ("ipopt", "interior"):
-        sc = replace(aided, solver=solver)
-        assert solve_method(sc) == seeded_method(sc) == solver
+        assert solve_method(replace(load_scenario("aided"), solver=solver)) == solver
 
 
 @pytest.fixture(scope="module")
@@ -221,14 +231,30 @@ def pushing():
     return prepare(sc), sc
 
 
-def test_the_pushing_devices_prediction_by_start(pushing):
-    """The aided preset's prediction with three starts: the default start by the interior
-    point, the seeded ones by IPOPT; the best equal to IPOPT's alone (to 1e-6)."""
+def test_a_start_far_from_feasible_is_restored_first(pushing):
+    """Two of the aided preset's random starts, which violate its rows by ~1e4: the
+    barrier method crawls from each, and from the start made feasible it reaches IPOPT's
+    optimum from the same start (to 1e-6), where IPOPT took ~250 iterations; without the
+    restoration it gives up. Then the preset's prediction with these starts, every one
+    the interior point's, its best equal to IPOPT's (to 1e-6)."""
     predictor, sc = pushing
+    compiled = predictor.relaxed.compiled
+    numbers = _numbers(sc)
+    args = compiled.arguments(**numbers)
+    ev = compiled.evaluators(args["p"])
+    bounds = {k: args[k] for k in ("lbx", "ubx", "lbg", "ubg")}
+    for x0 in random_starts(compiled, 2, sc.seed, args=args):
+        out = interior_point(ev, x0, bounds)
+        assert out.converged and "after restoring feasibility" in out.message, out.message
+        reference = compiled.solve(initial=x0, refine=False, **numbers)
+        assert reference.iterations > 200
+        assert out.f == pytest.approx(reference.objective, rel=1e-6)
+        alone = interior_point(ev, x0, bounds, InteriorOptions(restoration=0))
+        assert not alone.converged and alone.message.endswith("(short steps)")
     sc = replace(sc, starts=3)
     fast = predictor.predict(sc, processes=1)
     reference = predictor.predict(replace(sc, solver="ipopt"), processes=1)
-    assert [r.extra["method"] for r in fast.results] == ["interior", "ipopt", "ipopt"]
+    assert [r.extra["method"] for r in fast.results] == ["interior"] * 3
     assert fast.best.objective == pytest.approx(reference.best.objective, rel=1e-6)
     assert fast.success == reference.success
 

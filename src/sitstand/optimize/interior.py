@@ -26,7 +26,8 @@ The method is IPOPT's, simplified (Wächter & Biegler, *Math. Program.* 106, 200
   third of the last δ to start the next iteration);
 - the fraction-to-the-boundary rule (τ = max(0.99, 1 − μ)) for primal and dual steps;
 - a filter line search on (infeasibility, barrier objective) with IPOPT's switching
-  and Armijo conditions; no second-order corrections, no restoration phase;
+  and Armijo conditions; no second-order corrections, and no restoration phase inside
+  the iterations (but see below);
 - the monotone barrier update (μ ← min(0.2 μ, μ^1.5) when the barrier problem is
   solved to 10 μ) from μ = 0.01, down until the barrier's gap (about μ per bound) is
   below 1e-10 of the scaled objective: stopping at IPOPT's floor (1e-9) left the
@@ -38,12 +39,15 @@ The method is IPOPT's, simplified (Wächter & Biegler, *Math. Program.* 106, 200
 - converged when the scaled KKT error (IPOPT's, with its s_d and s_c) is below
   ``tol``.
 
-It has no restoration phase: from a start far from feasible (the random starts of a
-multistart) its steps can shrink to nothing. It then says so (``converged = False``,
-after ``stall`` very short steps in a row, ``crawl`` short ones, or a failed line
-search) and the caller solves
-with IPOPT from the same start (:func:`sitstand.optimize.solve.solve`): a fast path,
-never the only one.
+From a start far from feasible (the random starts of a multistart) its steps can
+shrink to nothing: the fraction-to-the-boundary rule cuts each to the slacks' 1e-3
+while the rows stay violated by ~1e4. After ``stall`` very short steps in a row or
+``crawl`` short ones, it begins once more from the start made feasible by a
+Levenberg–Marquardt restoration of the rows alone (:func:`_restored`; IPOPT's
+restoration phase, simplified: outside the iterations, without the objective). Where
+that fails too, or the line search does, it says so (``converged = False``) and the
+caller solves with IPOPT from the same start (:func:`sitstand.optimize.solve.solve`): a
+fast path, never the only one.
 """
 
 from __future__ import annotations
@@ -84,6 +88,18 @@ class InteriorOptions:
             a failure at iteration 100 (a nearly singular matrix, |dx|∞ = 91) into
             convergence at 129, at the optimum the other starts reach; the starts
             that converged without it are unchanged (it acts only on a failure).
+        restoration: a run that stalls or crawls (above) is begun again once, from
+            its start made feasible by at most this many Levenberg–Marquardt steps on
+            the rows' violation (:func:`_restored`; 0: give up at once). Measured
+            (December 24, late) on the 7 random starts of the aided preset's relaxed
+            problem, which violate its rows by 8e3–6e5: 6 were made feasible (to 6e-7)
+            in 27–60 steps, and from there the barrier method reached IPOPT's optimum
+            (13 991.15): 133–184 iterations and 0.29–0.34 s a start, the crawl and the
+            restoration included, where IPOPT took 241–347 iterations and 1.3–2.1 s;
+            the seventh stayed infeasible (IPOPT: infeasible, 380 iterations, 2 s)
+            and goes to IPOPT after 0.14 s. The spring rise's one random start that
+            crawled reaches the others' optimum (6 165.68). A run that converges
+            never restores.
     """
 
     tol: float = 1e-8
@@ -96,6 +112,7 @@ class InteriorOptions:
     crawl: int = 20
     crawl_step: float = 0.05
     retries: int = 3
+    restoration: int = 60
 
 
 @dataclass
@@ -230,6 +247,75 @@ def interior_point(
 
 
 def _interior_point(
+    ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray], options: InteriorOptions
+) -> InteriorOutcome:
+    """The barrier method from x0 and, where it stalls or crawls, once more from x0
+    made feasible (``InteriorOptions.restoration``)."""
+    out = _barrier_method(ev, x0, bounds, options)
+    if out.converged or not options.restoration or not out.message.endswith("(short steps)"):
+        return out
+    restored, steps = _restored(ev, np.asarray(x0, dtype=float), bounds, options.restoration)
+    if restored is None:
+        return out
+    again = _barrier_method(ev, restored, bounds, options)
+    again.iterations += out.iterations + steps
+    again.factorizations += out.factorizations
+    again.message = f"{again.message} (after restoring feasibility: {out.message}, then " \
+                    f"{steps} steps)"
+    return again
+
+
+def _restored(ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray],
+              max_steps: int) -> tuple[np.ndarray | None, int]:
+    """x0 moved towards feasibility: Levenberg–Marquardt on ½‖v(x)‖², v the rows'
+    violation (g − clip(g, lbg, ubg)), each step kept within x's bounds, with
+    Marquardt's scaling diag(JᵀJ); until every row holds to 1e-6 (in its own units) or
+    ``max_steps``. The objective plays no part (IPOPT's restoration phase without its
+    proximity term). Returns (the last point, steps), or (None, steps) if no step
+    lowered the violation."""
+    lbx, ubx = np.asarray(bounds["lbx"], dtype=float), np.asarray(bounds["ubx"], dtype=float)
+    lbg, ubg = np.asarray(bounds["lbg"], dtype=float), np.asarray(bounds["ubg"], dtype=float)
+    x = np.clip(x0, lbx, ubx)
+    try:
+        _, _, g, J = ev.first_order(x)
+    except RuntimeError:
+        return None, 0
+    v = g - np.clip(g, lbg, ubg)
+    cost = 0.5 * float(v @ v)
+    moved = False
+    lam = 1e-3
+    step = 0
+    while step < max_steps and np.abs(v).max(initial=0.0) > 1e-6 and np.isfinite(cost):
+        step += 1
+        violated = v != 0
+        Jv, r = J[violated], v[violated]
+        JtJ = Jv.T @ Jv
+        gradient = Jv.T @ r
+        scale = np.maximum(np.diag(JtJ), 1e-12)
+        while True:
+            try:
+                d = np.linalg.solve(JtJ + lam * np.diag(scale), gradient)
+                trial = np.clip(x - d, lbx, ubx)
+                _, g_t = ev.f_g(trial)
+                v_t = g_t - np.clip(g_t, lbg, ubg)
+                cost_t = 0.5 * float(v_t @ v_t)
+            except (RuntimeError, np.linalg.LinAlgError):
+                cost_t = np.inf
+            if np.isfinite(cost_t) and cost_t < cost:
+                x, cost, lam, moved = trial, cost_t, max(lam / 3.0, 1e-9), True
+                break
+            lam *= 4.0
+            if lam > 1e8:
+                return (x if moved else None), step
+        try:
+            _, _, g, J = ev.first_order(x)
+        except RuntimeError:
+            break
+        v = g - np.clip(g, lbg, ubg)
+    return (x if moved else None), step
+
+
+def _barrier_method(
     ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray], options: InteriorOptions
 ) -> InteriorOutcome:
     lbx, ubx, lbg, ubg = (np.asarray(bounds[k], dtype=float) for k in ("lbx", "ubx", "lbg", "ubg"))

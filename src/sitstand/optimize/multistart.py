@@ -119,8 +119,6 @@ _WORKER: dict[str, Any] = {}
 def _solve_one(job: Start) -> SolveResult:
     seed, x0, label = job
     kwargs = _WORKER["kwargs"]
-    if seed is not None and _WORKER.get("seeded_method"):
-        kwargs = {**kwargs, "method": _WORKER["seeded_method"]}
     result = solve(_WORKER["compiled"], initial=x0, seed=seed, **kwargs)
     if label is not None:
         result.extra["start"] = label
@@ -128,8 +126,7 @@ def _solve_one(job: Start) -> SolveResult:
 
 
 def solve_starts(
-    compiled: Any, jobs: list[Start], processes: int = 2, seeded_method: str | None = None,
-    **numbers: Any,
+    compiled: Any, jobs: list[Start], processes: int = 2, **numbers: Any
 ) -> tuple[list[SolveResult], int]:
     """Solve from each start, side by side in ``processes`` forked workers (1, or in a
     daemonic process, which may not fork: in this process, one after the other).
@@ -138,9 +135,7 @@ def solve_starts(
     order of ``jobs``, do not depend on ``processes``.
 
     Args:
-        seeded_method: the ``method`` of the seeded starts (those with a seed), if it
-            differs from the others'.
-        numbers: ``parameters``, ``boundary``, ``duration``, ``method`` …, as in
+        numbers: ``parameters``, ``boundary``, ``duration``, as in
             :func:`~sitstand.optimize.solve.solve`.
 
     Returns:
@@ -148,7 +143,7 @@ def solve_starts(
     """
     if processes < 1:
         raise InputError(f"processes: must be >= 1, got {processes}")
-    _WORKER.update(compiled=compiled, kwargs=numbers, seeded_method=seeded_method)
+    _WORKER.update(compiled=compiled, kwargs=numbers)
     used = min(processes, len(jobs))
     try:
         if (used <= 1 or "fork" not in multiprocessing.get_all_start_methods()

@@ -279,8 +279,7 @@ class Predictor:
             seeded = random_starts(compiled, n_starts - 1, sc.seed, args=args)
             jobs += [(k, x0, None) for k, x0 in enumerate(seeded)]
         jobs += [(None, initial_x(compiled, motion, args), label) for label, motion in others]
-        return solve_starts(compiled, jobs, processes, method=solve_method(sc),
-                            seeded_method=seeded_method(sc), **numbers)[0]
+        return solve_starts(compiled, jobs, processes, method=solve_method(sc), **numbers)[0]
 
     def evaluate(self, prediction: Prediction, s: np.ndarray) -> dict[str, Any]:
         """A prediction's solved motion and every signal at normalised times ``s``.
@@ -348,8 +347,7 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
 
 def solve_method(sc: Scenario) -> str:
     """How ``sc``'s starts are solved (``Scenario.solver``, the ``method`` of
-    :func:`~sitstand.optimize.solve.solve`); the seeded random starts may differ
-    (:func:`seeded_method`).
+    :func:`~sitstand.optimize.solve.solve`).
 
     ``"auto"`` is the dense interior point (:mod:`sitstand.optimize.interior`; IPOPT
     where it does not converge) for the six-bar with the spring or the pushing device,
@@ -357,30 +355,17 @@ def solve_method(sc: Scenario) -> str:
     The unaided rise's IPOPT solves of 10-20 iterations (about 1 ms each) are faster
     than the interior point's; from the armrests' default start the interior point
     reached another local optimum (7 606 against IPOPT's 7 058, the relaxed problem).
-    With the pushing device, measured on 20 subjects around its preset (mass ±20 %,
-    stature ±7 %), from the default start on the relaxed problem: the same optimum as
-    IPOPT's in 20 of 20 (to 1e-6), 5.8 s against 13.1 s in all; and the full problem
-    from the relaxed optimum, 10 of 10, 2.1 s against 6.0 s. Measured in
-    ``docs/speed.md``.
+    The pushing device's random starts are far from feasible: before the interior point
+    restored feasibility (``InteriorOptions.restoration``) it crawled from 6 of 6 and
+    handed them to IPOPT (240-380 iterations, 2-3.6 s each), so that ``"auto"`` kept
+    IPOPT for that device; now 6 of its preset's 7 converge, at IPOPT's optimum, and on
+    20 subjects around it (mass ±20 %, stature ±7 %) the default start reaches IPOPT's
+    optimum in 20 of 20 (to 1e-6), 2.3 times faster. Measured in ``docs/speed.md``.
     """
     if sc.solver != "auto":
         return sc.solver
     device = sc.device if sc.model == "human-device" else None
     return "interior" if device is not None and device.force in ("spring", "push") else "ipopt"
-
-
-def seeded_method(sc: Scenario) -> str:
-    """How ``sc``'s seeded random starts are solved: as :func:`solve_method`, but for the
-    pushing device under ``"auto"``, IPOPT. Those starts are far from feasible (the
-    loop's rows violated by orders of magnitude): the interior point, which has no
-    restoration phase, crawled from 6 of 6 and handed them to IPOPT, so that the aided
-    preset's prediction took 7.5-8.0 s against IPOPT's 6.8-7.1 s; IPOPT took 240-380
-    iterations from each (2-3.6 s). The spring device's seeded starts are the interior
-    point's (7 of 8 converge; the other crawls and goes to IPOPT)."""
-    method = solve_method(sc)
-    if sc.solver == "auto" and sc.device is not None and sc.device.force == "push":
-        return "ipopt"
-    return method
 
 
 def _start_name(result: SolveResult) -> str:

@@ -199,7 +199,7 @@ class Scenario:
             (the dense interior point first, IPOPT where it does not converge:
             :mod:`sitstand.optimize.interior`) or ``"auto"`` (default: the interior
             point for the six-bar with the spring or the pushing device, IPOPT
-            otherwise and for the pushing device's seeded starts;
+            otherwise;
             :func:`sitstand.scenarios.predict.solve_method`, ``docs/speed.md``).
         design_goal: what ``sitstand design`` designs the device for (``[design] goal``;
             :mod:`sitstand.scenarios.goals`); not part of a prediction.
