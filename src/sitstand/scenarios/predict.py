@@ -358,9 +358,10 @@ def solve_method(sc: Scenario) -> str:
     The pushing device's random starts are far from feasible: before the interior point
     restored feasibility (``InteriorOptions.restoration``) it crawled from 6 of 6 and
     handed them to IPOPT (240-380 iterations, 2-3.6 s each), so that ``"auto"`` kept
-    IPOPT for that device; now 6 of its preset's 7 converge, at IPOPT's optimum, and on
-    20 subjects around it (mass ±20 %, stature ±7 %) the default start reaches IPOPT's
-    optimum in 20 of 20 (to 1e-6), 2.3 times faster. Measured in ``docs/speed.md``.
+    IPOPT for that device; now 6 of its preset's 7 random starts converge, at IPOPT's
+    optimum, and on 20 subjects around it (mass ±20 %, stature ±7 %) the default start
+    reaches IPOPT's optimum in 20 of 20 (to 1e-6; 2e-9 measured), 2.3 times faster.
+    Measured in ``docs/speed.md``.
     """
     if sc.solver != "auto":
         return sc.solver
