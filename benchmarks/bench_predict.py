@@ -1,5 +1,5 @@
-"""Sit-to-stand predictions (issue 5): one solve of each preset after building, and the
-``sitstand compare`` command end to end.
+"""Sit-to-stand predictions (issue 5): one solve of each preset after building, the aided
+preset's whole multistart prediction, and the ``sitstand compare`` command end to end.
 
 Targets (issue 14's, which tightened issue 5's 5 ms, 50 ms and 10 s): unaided one solve
 ≤ 2.5 ms median after build; aided and aided-spring ≤ 30 ms median after build;
@@ -67,6 +67,28 @@ def _floor(name: str, repeats: int) -> list[tuple[str, float, str]]:
     ]
 
 
+def _multistart(name: str) -> list[tuple[str, float, str]]:
+    """A preset's whole prediction (its 8 starts on 2 processes) by ``auto`` against
+    IPOPT alone in the same run: for the pushing device, the dense interior point,
+    which restores its random starts' feasibility first (``InteriorOptions.
+    restoration``), where IPOPT took 240-380 iterations from each."""
+    sc = load_scenario(name)
+    predictor = prepare(sc)
+    walls, best = {}, {}
+    for solver in ("auto", "ipopt"):
+        start = time.perf_counter()
+        prediction = predictor.predict(replace(sc, solver=solver), processes=2)
+        walls[solver] = time.perf_counter() - start
+        best[solver] = prediction.best.objective
+    return [
+        (f"{name}: predict, {sc.starts} starts on 2 processes, auto (wall)", walls["auto"], "s"),
+        (f"{name}: (baseline) the same by IPOPT alone", walls["ipopt"], "s"),
+        (f"{name}: auto / IPOPT", walls["auto"] / walls["ipopt"], "×"),
+        (f"{name}: auto's best objective against IPOPT's",
+         abs(best["auto"] / best["ipopt"] - 1.0), "rel"),
+    ]
+
+
 def _compare_wall(cache: str | None) -> float:
     env = dict(os.environ)
     if cache is not None:
@@ -128,6 +150,7 @@ def run() -> list[tuple[str, float, str]]:
                      f"({result.iterations} iterations)", median * 1e3, "ms"))
         rows.append((f"{name}, constraint_stride = 4: objective against stride 1",
                      100.0 * (result.objective / objectives[name] - 1.0), "%"))
+    rows += _multistart("aided")
     rows.append(("sitstand compare end to end, cache as it is", _compare_wall(None), "s"))
     with tempfile.TemporaryDirectory() as empty:
         rows.append(
