@@ -162,6 +162,25 @@ def test_the_interior_method_equals_ipopt_on_the_six_bar_presets(name):
     assert fast.summary["first_failed_check"] == reference.summary["first_failed_check"]
 
 
+def _twenty_subjects(sc):
+    """Twenty seeded subjects around ``sc``'s: mass ±20 %, stature ±7 %."""
+    rng = np.random.default_rng(20)
+    s = sc.subject
+    for _ in range(20):
+        yield replace(s, mass_kg=s.mass_kg * rng.uniform(0.8, 1.2),
+                      height_m=s.height_m * rng.uniform(0.93, 1.07))
+
+
+def _at_ipopts_optimum(fast, reference, k) -> bool:
+    """The fast solve at IPOPT's optimum (to 1e-6); else at another, never a higher one;
+    the same status either way."""
+    assert fast.status == reference.status, k
+    if fast.objective == pytest.approx(reference.objective, rel=1e-6):
+        return True
+    assert fast.objective < reference.objective, k
+    return False
+
+
 def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
     """Twenty seeded subjects around the spring device's (mass ±20 %, stature ±7 %), each
     solved from the default start by both, on the relaxed problem: the same optimum,
@@ -173,20 +192,11 @@ def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
     the interior point reaches 3510.5 either way."""
     compiled = spring_relaxed
     sc = load_scenario("aided-spring")
-    rng = np.random.default_rng(20)
     answered = same = 0
-    for k in range(20):
-        s = sc.subject
-        subject = replace(s, mass_kg=s.mass_kg * rng.uniform(0.8, 1.2),
-                          height_m=s.height_m * rng.uniform(0.93, 1.07))
+    for k, subject in enumerate(_twenty_subjects(sc)):
         numbers = _numbers(sc.with_subject(subject))
         fast = compiled.solve(method="interior", refine=False, **numbers)
-        reference = compiled.solve(refine=False, **numbers)
-        assert fast.status == reference.status, k
-        if fast.objective == pytest.approx(reference.objective, rel=1e-6):
-            same += 1
-        else:  # another local optimum, never a higher one
-            assert fast.objective < reference.objective, k
+        same += _at_ipopts_optimum(fast, compiled.solve(refine=False, **numbers), k)
         answered += fast.extra["method"] == "interior"
     assert same >= 18  # 19 measured: one to spare, as rounding moves IPOPT's path
     assert answered >= 18
@@ -266,12 +276,8 @@ def test_the_interior_point_equals_ipopt_on_20_subjects_with_the_pushing_device(
     bind). All 25 at IPOPT's optimum to 1e-6 when this was written, all answered by the
     interior point, in 5.8 s against IPOPT's 13.1 s for the relaxed ones."""
     predictor, sc = pushing
-    rng = np.random.default_rng(20)
     answered = same = 0
-    for k in range(20):
-        s = sc.subject
-        subject = replace(s, mass_kg=s.mass_kg * rng.uniform(0.8, 1.2),
-                          height_m=s.height_m * rng.uniform(0.93, 1.07))
+    for k, subject in enumerate(_twenty_subjects(sc)):
         numbers = _numbers(sc.with_subject(subject))
         problems = [(predictor.relaxed.compiled, None)]
         if k % 4 == 0:
@@ -280,11 +286,7 @@ def test_the_interior_point_equals_ipopt_on_20_subjects_with_the_pushing_device(
         for compiled, start in problems:
             fast = compiled.solve(initial=start, method="interior", refine=False, **numbers)
             reference = compiled.solve(initial=start, refine=False, **numbers)
-            assert fast.status == reference.status, k
-            if fast.objective == pytest.approx(reference.objective, rel=1e-6):
-                same += 1
-            else:  # another local optimum, never a higher one
-                assert fast.objective < reference.objective, k
+            same += _at_ipopts_optimum(fast, reference, k)
             answered += fast.extra["method"] == "interior"
     assert same >= 24  # 25 of 25 measured: one to spare, as rounding moves IPOPT's path
     assert answered >= 24
