@@ -61,7 +61,8 @@ def _measure(sc):
         cold.append(time.perf_counter() - start)
         # like with like: the cold solve from the same motion, by the scenario's method
         alike = problem.compiled.solve(initial=_motion(nominal.best),
-                                       method=solve_method(changed), **_numbers(changed))
+                                       method=solve_method(changed, problem.compiled),
+                                       **_numbers(changed))
         same += int(_equal(p.best.objective, alike.objective))
         best += int(_equal(p.best.objective, c.best.objective))
     return (statistics.median(warm), statistics.median(cold),

@@ -3,6 +3,7 @@
 Checked against IPOPT on a closed-form problem (a disc, an indefinite Lagrangian Hessian
 at the start, a fixed variable), against IPOPT on the aided-spring and the aided rise
 from their default starts (the same optimum, on the presets and 20 subjects around each),
+on the knee spring's preset and on 20 subjects rising unaided within a weak knee's strength,
 by the first-order conditions with its own multipliers, and its fallback: a run that does
 not converge hands over to IPOPT from the same start.
 """
@@ -20,6 +21,7 @@ from sitstand.optimize import random_starts, solve_starts
 from sitstand.optimize.interior import InteriorOptions, _restored, interior_point
 from sitstand.optimize.solve import initial_x
 from sitstand.optimize.sqp import NlpEvaluators
+from sitstand.scenarios.goals import with_capacity
 from sitstand.scenarios.predict import _motion, _numbers, prepare, solve_method
 from sitstand.scenarios.scenario import load_scenario
 
@@ -145,14 +147,15 @@ def test_solve_with_the_interior_method_and_its_fallback(spring_relaxed, monkeyp
         compiled.solve(method="sqp", cold="sqp")
 
 
-@pytest.mark.parametrize("name", ["aided", "aided-spring"])
-def test_the_interior_method_equals_ipopt_on_the_six_bar_presets(name):
+@pytest.mark.parametrize("name", ["aided", "aided-spring", "knee-assist"])
+def test_the_interior_method_equals_ipopt_on_the_presets(name):
     """Issue 14: the fast cold path against the IPOPT reference, the whole prediction
-    (relaxed problem, audit, full problem where the feet's rows bind): objective to 1e-6
-    and the same validity verdict."""
+    (relaxed problem, audit, full problem where the feet's rows bind), on each preset
+    whose problems ``"auto"`` gives the interior point: objective to 1e-6 and the same
+    validity verdict."""
     sc = replace(load_scenario(name), starts=1)
     predictor = prepare(sc)
-    assert solve_method(sc) == "interior"  # auto
+    assert solve_method(sc, predictor.compiled) == "interior"  # auto
     fast = predictor.predict(replace(sc, solver="interior"), processes=1)
     reference = predictor.predict(replace(sc, solver="ipopt"), processes=1)
     assert fast.summary["solver"]["method"] == "interior"
@@ -202,6 +205,29 @@ def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
     assert answered >= 18
 
 
+def test_the_unaided_rise_within_strength_on_20_random_subjects():
+    """The unaided rise within a weak knee's strength (70 %): its strength rows make the
+    full problem the one solved (1 000 rows), which ``"auto"`` gives the interior point.
+    Twenty seeded subjects around the preset's, each predicted by ``"auto"`` and by IPOPT
+    alone: the same status, and the same optimum (20 of 20 measured, to 1e-9)."""
+    sc = load_scenario("unaided")
+    sc = replace(with_capacity(sc.with_subject(replace(sc.subject, strength={"knee": 0.7}))),
+                 starts=1)
+    predictor = prepare(sc)
+    assert solve_method(sc, predictor.compiled) == "interior"
+    same = answered = 0
+    for k, subject in enumerate(_twenty_subjects(sc)):
+        case = sc.with_subject(subject)
+        fast = predictor.predict(case, processes=1)
+        reference = predictor.predict(replace(case, solver="ipopt"), processes=1)
+        assert fast.status == reference.status, k
+        assert fast.summary["solver"]["strength_rows"] == "imposed", k
+        same += _at_ipopts_optimum(fast.best, reference.best, k)
+        answered += fast.summary["solver"]["method"] == "interior"
+    assert same >= 19
+    assert answered >= 19
+
+
 def test_the_seeded_starts_of_the_spring_preset(spring_relaxed):
     """The relaxed problem's 8 starts of an aided-spring prediction: all 8 are the
     interior point's, at the optimum IPOPT reaches from them. The one far from feasible
@@ -224,15 +250,26 @@ def test_the_seeded_starts_of_the_spring_preset(spring_relaxed):
         assert a.objective == pytest.approx(b.objective, rel=1e-6)
 
 
-def test_auto_chooses_by_device():
-    """``"auto"``: the interior point for the six-bar with the spring or the pushing
-    device, IPOPT for the rest; an explicit solver is kept."""
-    methods = {name: solve_method(load_scenario(name))
-               for name in ("unaided", "aided", "aided-spring", "knee-assist", "helper")}
-    assert methods == {"unaided": "ipopt", "aided": "interior", "aided-spring": "interior",
-                       "knee-assist": "ipopt", "helper": "ipopt"}
+def test_auto_chooses_by_problem():
+    """``"auto"``: the interior point for a problem with per-sample rows, IPOPT for one
+    without them and for the hands on a support; an explicit solver is kept."""
+    methods = {}
+    for name in ("unaided", "aided", "aided-spring", "knee-assist", "helper", "armrests"):
+        predictor = prepare(load_scenario(name))
+        sc = predictor.scenario
+        methods[name] = (solve_method(sc, predictor.relaxed.compiled),
+                         solve_method(sc, predictor.compiled))
+    assert methods == {
+        "unaided": ("ipopt", "interior"),  # the relaxed problem has no rows
+        "aided": ("interior", "interior"),
+        "aided-spring": ("interior", "interior"),
+        "knee-assist": ("interior", "interior"),  # its torque limit: 200 rows
+        "helper": ("ipopt", "interior"),
+        "armrests": ("ipopt", "ipopt"),
+    }
+    compiled = prepare(load_scenario("aided")).compiled
     for solver in ("ipopt", "interior"):
-        assert solve_method(replace(load_scenario("aided"), solver=solver)) == solver
+        assert solve_method(replace(load_scenario("aided"), solver=solver), compiled) == solver
 
 
 @pytest.fixture(scope="module")

@@ -86,7 +86,8 @@ def _like_with_like(predictor, previous, changed):
     info = warm.summary["solver"]
     relaxed = "relaxed" in (info["feet_contact_rows"], info["strength_rows"])
     problem = predictor.relaxed if relaxed else predictor
-    cold = problem.compiled.solve(initial=_motion(previous.best), method=solve_method(changed),
+    cold = problem.compiled.solve(initial=_motion(previous.best),
+                                  method=solve_method(changed, problem.compiled),
                                   **_numbers(changed))
     checks, _ = problem.audit(changed, cold, problem.compiled.arguments(**_numbers(changed))["p"])
     return warm, cold, all(c.ok or not c.applies for c in checks)

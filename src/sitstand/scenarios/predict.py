@@ -202,8 +202,8 @@ class Predictor:
         relaxed = "relaxed" in (info.get("feet_contact_rows"), info.get("strength_rows"))
         checks: list[Check] = []
         cop = None
-        cold = solve_method(scenario)
         if relaxed and self.relaxed is not None:
+            cold = solve_method(scenario, self.relaxed.compiled)
             best = self.relaxed.compiled.solve(initial=previous.best, warm_start=True,
                                                method="sqp", cold=cold, **numbers)
             P = self.relaxed.compiled.arguments(**numbers)["p"]
@@ -211,10 +211,12 @@ class Predictor:
             rows = "relaxed"
             if not (best.success and checks and verdict(checks) is None):
                 rows = "imposed"  # the rows bind now: the full problem, from the new motion
-                best = self.compiled.solve(initial=_motion(best), method=cold, **numbers)
+                best = self.compiled.solve(initial=_motion(best),
+                                           method=solve_method(scenario, self.compiled),
+                                           **numbers)
         else:
             best = self.compiled.solve(initial=previous.best, warm_start=True, method="sqp",
-                                       cold=cold, **numbers)
+                                       cold=solve_method(scenario, self.compiled), **numbers)
             rows = "imposed" if self.relaxed is not None else "none"
         best.extra["start"] = "warm: the previous prediction"
         if rows != "relaxed":
@@ -279,7 +281,8 @@ class Predictor:
             seeded = random_starts(compiled, n_starts - 1, sc.seed, args=args)
             jobs += [(k, x0, None) for k, x0 in enumerate(seeded)]
         jobs += [(None, initial_x(compiled, motion, args), label) for label, motion in others]
-        return solve_starts(compiled, jobs, processes, method=solve_method(sc), **numbers)[0]
+        return solve_starts(compiled, jobs, processes, method=solve_method(sc, compiled),
+                            **numbers)[0]
 
     def evaluate(self, prediction: Prediction, s: np.ndarray) -> dict[str, Any]:
         """A prediction's solved motion and every signal at normalised times ``s``.
@@ -345,28 +348,41 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
     }
 
 
-def solve_method(sc: Scenario) -> str:
-    """How ``sc``'s starts are solved (``Scenario.solver``, the ``method`` of
-    :func:`~sitstand.optimize.solve.solve`).
+HANDS_ON_SUPPORT = ("armrests", "grab-bar")
+"""The assists whose problems ``"auto"`` leaves to IPOPT (see :func:`solve_method`)."""
+
+
+def solve_method(sc: Scenario, compiled: CompiledProblem) -> str:
+    """How ``sc``'s starts are solved on ``compiled`` (``Scenario.solver``, the ``method``
+    of :func:`~sitstand.optimize.solve.solve`).
 
     ``"auto"`` is the dense interior point (:mod:`sitstand.optimize.interior`; IPOPT
-    where it does not converge) for the six-bar with the spring or the pushing device,
-    where IPOPT's iterations are 7-17 ms on 1 000-1 800 rows, and IPOPT for the rest.
-    The unaided rise's IPOPT solves of 10-20 iterations (about 1 ms each) are faster
-    than the interior point's; from the armrests' default start the interior point
-    reached another local optimum (7 606 against IPOPT's 7 058, the relaxed problem).
-    The pushing device's random starts are far from feasible: before the interior point
-    restored feasibility (``InteriorOptions.restoration``) it crawled from 6 of 6 and
-    handed them to IPOPT (240-380 iterations, 2-3.6 s each), so that ``"auto"`` kept
-    IPOPT for that device; now 6 of its preset's 7 random starts converge, at IPOPT's
-    optimum, and on 20 subjects around it (mass ±20 %, stature ±7 %) the default start
-    reaches IPOPT's optimum in 20 of 20 (to 1e-6; 2e-9 measured), 2.3 times faster.
-    Measured in ``docs/speed.md``.
+    where it does not converge) for a problem with per-sample rows, and IPOPT for a
+    problem without them and for the hands on a support (:data:`HANDS_ON_SUPPORT`).
+    A prediction may solve two problems of one scenario (the relaxed one first), so the
+    choice is the problem's. Measured (``docs/speed.md``), IPOPT against the interior
+    point from the same starts:
+
+    - Without per-sample rows (the unaided rise's relaxed problem: 45 variables, no
+      rows) IPOPT's iterations cost 0.5 ms and the interior point's more: 10 ms against
+      40 ms a start.
+    - With them, IPOPT's iterations cost 1.3-5 ms (MUMPS on the sparse KKT system of
+      200-1 800 rows) and the dense interior point's 0.6-3.4 ms, at the same optimum
+      from every start measured: the unaided rise's full problem (1 000 rows), the
+      helper's and the knee spring's, the knee's torque limit of the population sweep
+      (200 rows on the relaxed problem: 36 starts of 12 subjects, 2.47 s against 3.76 s;
+      from 2 of them IPOPT stopped at a point it judged locally infeasible, where the
+      interior point converged to the optimum of the other starts), and the six-bar
+      with the spring or the pushing device (``docs/speed.md``).
+    - On the armrests and the grab bar the interior point did not converge from most
+      starts (IPOPT then solved: 500 iterations, as IPOPT alone), and from two it
+      reached another local optimum (9 788 against 7 606; 9 162 against 8 657).
     """
     if sc.solver != "auto":
         return sc.solver
-    device = sc.device if sc.model == "human-device" else None
-    return "interior" if device is not None and device.force in ("spring", "push") else "ipopt"
+    if sc.assist is not None and sc.assist.kind in HANDS_ON_SUPPORT:
+        return "ipopt"
+    return "interior" if compiled.n_per_sample else "ipopt"
 
 
 def _start_name(result: SolveResult) -> str:
