@@ -182,7 +182,7 @@ class Predictor:
         one when its rows were verified inactive there), by the dense active-set SQP
         (:mod:`sitstand.optimize.sqp`, which carries the active set over), then the
         back-off's walk with the cold solve's rule (:mod:`sitstand.optimize.solve`). If
-        the SQP does not converge, the scenario's method (:func:`solve_method`: IPOPT, or
+        the SQP does not converge, the problem's method (:func:`solve_method`: IPOPT, or
         the dense interior point with IPOPT behind it) solves from ``previous``'s motion,
         cold: the reference a re-solve is held to (the optimum a new solve from that
         motion reaches). ``best.extra["method"]`` says which answered. The answer is audited
@@ -366,14 +366,15 @@ def solve_method(sc: Scenario, compiled: CompiledProblem) -> str:
     - Without per-sample rows (the unaided rise's relaxed problem: 45 variables, no
       rows) IPOPT's iterations cost 0.5 ms and the interior point's more: 10 ms against
       40 ms a start.
-    - With them, IPOPT's iterations cost 1.3-5 ms (MUMPS on the sparse KKT system of
-      200-1 800 rows) and the dense interior point's 0.6-3.4 ms, at the same optimum
-      from every start measured: the unaided rise's full problem (1 000 rows), the
-      helper's and the knee spring's, the knee's torque limit of the population sweep
-      (200 rows on the relaxed problem: 36 starts of 12 subjects, 2.47 s against 3.76 s;
-      from 2 of them IPOPT stopped at a point it judged locally infeasible, where the
-      interior point converged to the optimum of the other starts), and the six-bar
-      with the spring or the pushing device (``docs/speed.md``).
+    - With them, IPOPT's iterations cost 1.3-8 ms (MUMPS on the sparse KKT system of
+      200-1 800 rows) and the dense interior point's about 1 ms (3.4 ms on the
+      six-bar's 1 800 rows), at IPOPT's optimum from every start measured where it
+      converged: the unaided rise's full problem (1 000 rows), the helper's and the
+      knee spring's, the knee's torque limit of the population sweep (200 rows on the
+      relaxed problem: 36 starts of 12 subjects, 2.47 s against 3.76 s; from 2 of them
+      IPOPT stopped at a point it judged locally infeasible, where the interior point
+      converged to the optimum of the other starts), and the six-bar with the spring
+      or the pushing device.
     - On the armrests and the grab bar the interior point did not converge from most
       starts (IPOPT then solved: 500 iterations, as IPOPT alone), and from two it
       reached another local optimum (9 788 against 7 606; 9 162 against 8 657).

@@ -198,8 +198,8 @@ class Scenario:
         solver: how each start is solved: ``"ipopt"`` (the reference), ``"interior"``
             (the dense interior point first, IPOPT where it does not converge:
             :mod:`sitstand.optimize.interior`) or ``"auto"`` (default: the interior
-            point for the six-bar with the spring or the pushing device, IPOPT
-            otherwise;
+            point for each problem with per-sample rows, IPOPT for one without them
+            and for the hands on a support;
             :func:`sitstand.scenarios.predict.solve_method`, ``docs/speed.md``).
         design_goal: what ``sitstand design`` designs the device for (``[design] goal``;
             :mod:`sitstand.scenarios.goals`); not part of a prediction.
