@@ -167,10 +167,19 @@ class _Barrier:
         self.zl = self.has_lo.astype(float)  # IPOPT's bound_mult_init_val = 1
         self.zu = self.has_hi.astype(float)
         self.count = int(self.has_lo.sum() + self.has_hi.sum())
+        self._gaps_of: np.ndarray | None = None
+        self._gaps: tuple[np.ndarray, np.ndarray] = (w, w)
 
     def gaps(self, w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The distances to the lower and upper bounds at w (default: ``self.w``); 1 where
+        there is none. Kept for the last w asked about: an iteration asks ~10 times about
+        the same point (the iterates are new arrays, never changed in place)."""
         w = self.w if w is None else w
-        return np.where(self.has_lo, w - self.lo, 1.0), np.where(self.has_hi, self.hi - w, 1.0)
+        if w is not self._gaps_of:
+            self._gaps = (np.where(self.has_lo, w - self.lo, 1.0),
+                          np.where(self.has_hi, self.hi - w, 1.0))
+            self._gaps_of = w
+        return self._gaps
 
     def sigma(self) -> np.ndarray:
         """The barrier's primal-dual Hessian, diagonal (k,)."""
@@ -203,10 +212,10 @@ class _Barrier:
         return min(_longest(self.zl[self.has_lo], dzl[self.has_lo], tau),
                    _longest(self.zu[self.has_hi], dzu[self.has_hi], tau))
 
-    def complementarity(self, mu: float) -> np.ndarray:
+    def gap_products(self) -> np.ndarray:
+        """Each finite bound's gap times its multiplier (the complementarity is this − μ)."""
         low, high = self.gaps()
-        return np.concatenate([(low * self.zl - mu)[self.has_lo],
-                               (high * self.zu - mu)[self.has_hi]])
+        return np.concatenate([(low * self.zl)[self.has_lo], (high * self.zu)[self.has_hi]])
 
     def keep_near_central(self, mu: float, kappa: float = 1e10) -> None:
         """IPOPT's κ_Σ safeguard: each multiplier within [μ/(κ gap), κ μ/gap]."""
@@ -346,18 +355,24 @@ def _barrier_method(
     theta_max = theta_min = 0.0
     new_mu = True
 
+    kkt_parts: tuple[float, float, np.ndarray, float] | None = None
+
     def kkt_error(mu_t: float) -> float:
-        rx = gF + A.T @ y - X.zl + X.zu
-        rx[fixed] = 0.0
-        rs = -y - S.zl + S.zu
-        multipliers = (np.abs(y).sum() + X.zl.sum() + X.zu.sum() + S.zl.sum() + S.zu.sum())
-        bound_multipliers = X.zl.sum() + X.zu.sum() + S.zl.sum() + S.zu.sum()
-        s_d = max(100.0, multipliers / max(len(y) + n_bounds, 1)) / 100.0
-        s_c = max(100.0, bound_multipliers / max(n_bounds, 1)) / 100.0
-        complementarity = np.concatenate([X.complementarity(mu_t), S.complementarity(mu_t)])
-        return max(max(np.abs(rx).max(initial=0.0), np.abs(rs).max(initial=0.0)) / s_d,
-                   float(np.abs(G - S.w).max(initial=0.0)),
-                   np.abs(complementarity).max(initial=0.0) / s_c)
+        # The parts that do not depend on μ, once per iterate (asked 2-4 times each).
+        nonlocal kkt_parts
+        if kkt_parts is None:
+            rx = gF + A.T @ y - X.zl + X.zu
+            rx[fixed] = 0.0
+            rs = -y - S.zl + S.zu
+            multipliers = (np.abs(y).sum() + X.zl.sum() + X.zu.sum() + S.zl.sum() + S.zu.sum())
+            bound_multipliers = X.zl.sum() + X.zu.sum() + S.zl.sum() + S.zu.sum()
+            s_d = max(100.0, multipliers / max(len(y) + n_bounds, 1)) / 100.0
+            s_c = max(100.0, bound_multipliers / max(n_bounds, 1)) / 100.0
+            kkt_parts = (max(np.abs(rx).max(initial=0.0), np.abs(rs).max(initial=0.0)) / s_d,
+                         float(np.abs(G - S.w).max(initial=0.0)),
+                         np.concatenate([X.gap_products(), S.gap_products()]), s_c)
+        dual, primal, products, s_c = kkt_parts
+        return max(dual, primal, np.abs(products - mu_t).max(initial=0.0) / s_c)
 
     def barrier_and_infeasibility(xv: np.ndarray, sv: np.ndarray, Fv: float,
                                   Gv: np.ndarray) -> tuple[float, float]:
@@ -468,4 +483,5 @@ def _barrier_method(
             block.keep_near_central(mu)
         f, grad, g, J = ev.first_order(X.w)
         F, gF, G, A = sf * f, sf * grad, dg * g, dg[:, None] * J
+        kkt_parts = None
     return outcome(False, "maximum iterations", options.max_iter)
