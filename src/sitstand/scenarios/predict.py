@@ -364,20 +364,22 @@ def solve_method(sc: Scenario, compiled: CompiledProblem) -> str:
     point from the same starts:
 
     - Without per-sample rows (the unaided rise's relaxed problem: 45 variables, no
-      rows) IPOPT's iterations cost 0.5 ms and the interior point's more: 10 ms against
-      40 ms a start.
-    - With them, IPOPT's iterations cost 1.3-8 ms (MUMPS on the sparse KKT system of
-      200-1 800 rows) and the dense interior point's about 1 ms (3.4 ms on the
-      six-bar's 1 800 rows), at IPOPT's optimum from every start measured where it
-      converged: the unaided rise's full problem (1 000 rows), the helper's and the
-      knee spring's, the knee's torque limit of the population sweep (200 rows on the
-      relaxed problem: 36 starts of 12 subjects, 2.47 s against 3.76 s; from 2 of them
-      IPOPT stopped at a point it judged locally infeasible, where the interior point
-      converged to the optimum of the other starts), and the six-bar with the spring
-      or the pushing device.
-    - On the armrests and the grab bar the interior point did not converge from most
-      starts (IPOPT then solved: 500 iterations, as IPOPT alone), and from two it
-      reached another local optimum (9 788 against 7 606; 9 162 against 8 657).
+      rows) IPOPT's iterations cost about 0.5 ms and the interior point's more: 0.10 s
+      against 0.33 s for the same 5 starts.
+    - With them, a solve by IPOPT costs 3-14 ms an iteration (MUMPS on the sparse KKT
+      system of 200-1 200 rows) and by the dense interior point 1-2 ms (3.4 ms on the
+      six-bar's 1 800 rows). From the default and 4 seeded starts of each, the same
+      optimum by both (to 1e-6) from every start: the unaided rise's full problem
+      (1 000 rows; 3.38 s against 0.50 s in all), the helper's (8.58 against 1.07 s) and
+      the knee spring's (relaxed and full); from 47 of 48 starts of 12 cases of the
+      population sweep's knee torque limit (200 rows on the relaxed problem; 5.91
+      against 4.09 s), and from the 48th a higher optimum (3.551e5 against 3.417e5,
+      which both reach from that case's other starts). Whole predictions on 20
+      subjects each: the same status and optimum.
+    - On the armrests' relaxed problem the interior point reached higher optima than
+      IPOPT's from 2 of 5 starts (9 161 and 9 788 against 7 059 and 7 044); on their
+      full problem and the grab bar's it converged from 1-2 of 5, and IPOPT solved the
+      rest after it.
     """
     if sc.solver != "auto":
         return sc.solver
