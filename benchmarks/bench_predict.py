@@ -133,6 +133,14 @@ def run() -> list[tuple[str, float, str]]:
     times = [unaided.compiled.solve().solve_time_s for _ in range(21)]
     rows.append(("unaided: one solve of the relaxed problem (feet rows checked after), median",
                  statistics.median(times) * 1e3, "ms"))
+    # The full problem (its feet's rows imposed) is solved where the relaxed answer fails
+    # its audit or strength rows bind: "auto" gives it the dense interior point.
+    median, _, result = _median_solve(load_scenario("unaided"), 21, "interior")
+    rows.append(("unaided: one solve of the full problem by the dense interior point "
+                 f"(auto's), median ({result.iterations} iterations, answered by "
+                 f"{result.extra['method']})", median * 1e3, "ms"))
+    rows.append(("unaided: the interior point's objective against IPOPT's",
+                 abs(result.objective / objectives["unaided"] - 1.0), "rel"))
     for name in ("aided", "aided-spring"):
         # The default path of the six-bar (scenario solver "auto"): the dense interior
         # point, IPOPT where it does not converge; the same optimum (to 1e-6).
