@@ -11,7 +11,6 @@ import pytest
 
 from sitstand.body.human import Subject, human_chain, three_link_body
 from sitstand.mechanism.kinematics import forward_kinematics, point_acceleration
-from sitstand.scenarios import predict as predict_module
 from sitstand.scenarios.model import closed_chain, structure_key
 from sitstand.scenarios.predict import (
     Prediction,
@@ -137,11 +136,7 @@ def test_heavier_subjects_need_larger_torques_and_reuse_the_build() -> None:
     assert structure_key(light.scenario) == structure_key(base)
 
 
-def test_reproducible_bit_for_bit_with_the_same_seed(monkeypatch) -> None:
-    """The same starts in two forked workers and in this process: the same answer.
-    (So few starts of the unaided rise's relaxed problem are solved here, unless the
-    limit is lowered, as here.)"""
-    monkeypatch.setattr(predict_module, "IN_PROCESS_STARTS", 0)
+def test_reproducible_bit_for_bit_with_the_same_seed() -> None:
     pr = predictor("unaided")
     a = pr.predict(starts=3, processes=2)
     b = pr.predict(starts=3, processes=1)

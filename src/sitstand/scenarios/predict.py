@@ -272,9 +272,8 @@ class Predictor:
         others: list[tuple[str, dict[str, Any]]],
     ) -> list[SolveResult]:
         """The default start, ``n_starts − 1`` seeded ones, then each named motion, all
-        side by side in ``processes`` workers (:func:`~sitstand.optimize.solve_starts`;
-        here, one after the other, for a problem without per-sample rows and at most
-        :data:`IN_PROCESS_STARTS` starts). ``n_starts = 0``: the named motions alone."""
+        side by side in ``processes`` workers (:func:`~sitstand.optimize.solve_starts`).
+        ``n_starts = 0``: the named motions alone."""
         compiled = self.compiled
         args = compiled.arguments(**numbers)
         jobs: list[Start] = [(None, initial_x(compiled, None, args), None)] if n_starts else []
@@ -282,8 +281,6 @@ class Predictor:
             seeded = random_starts(compiled, n_starts - 1, sc.seed, args=args)
             jobs += [(k, x0, None) for k, x0 in enumerate(seeded)]
         jobs += [(None, initial_x(compiled, motion, args), label) for label, motion in others]
-        if not compiled.n_per_sample and len(jobs) <= IN_PROCESS_STARTS:
-            processes = 1  # the same results: each solve is independent of where it runs
         return solve_starts(compiled, jobs, processes, method=solve_method(sc, compiled),
                             **numbers)[0]
 
@@ -350,14 +347,6 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
         "duration": _duration(sc) if sc.duration_range_s else sc.duration_s,
     }
 
-
-IN_PROCESS_STARTS = 16
-"""A problem without per-sample rows (IPOPT: 7-40 ms a start) is solved in this process
-when it has at most this many starts, for forking two workers costs about as much as
-they save. Measured (`predict`, 8 starts, ``processes = 2``, three alternating runs): the
-unaided preset's first prediction in a new process 0.24-0.30 → 0.11-0.12 s, a later one
-0.11-0.15 → 0.09-0.10 s; the helper's relaxed problem (~30 ms a start) 0.47-0.48 →
-0.31-0.37 s first, but 0.27-0.32 → 0.30-0.35 s later."""
 
 HANDS_ON_SUPPORT = ("armrests", "grab-bar")
 """The assists whose problems ``"auto"`` leaves to IPOPT (see :func:`solve_method`)."""
