@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from sitstand.errors import InputError
-from sitstand.optimize.solve import SolveResult, initial_x, solve
+from sitstand.optimize.solve import SolveResult, initial_x, needs_sqp, solve
 
 
 @dataclass
@@ -149,12 +149,11 @@ def solve_starts(
         if (used <= 1 or "fork" not in multiprocessing.get_all_start_methods()
                 or multiprocessing.current_process().daemon):
             return [_solve_one(job) for job in jobs], 1
-        if compiled.n_per_sample or numbers.get("method", "ipopt") != "ipopt":
-            # Loaded here once, not in each worker: a solve's back-off walks through the
-            # SQP, and each worker would import it and SciPy's linalg again (0.2 s
-            # apiece; `sitstand compare` 0.2-0.5 s faster). IPOPT alone on a problem
-            # without per-sample rows has no back-off and needs neither: a first
-            # prediction in a new process would wait 0.2 s for them.
+        if needs_sqp(compiled, numbers.get("method", "ipopt")):
+            # Loaded here once, not in each worker, which would import it and SciPy's
+            # linalg again (0.2 s apiece; `sitstand compare` 0.2-0.5 s faster). Where no
+            # worker uses it, not at all: a first prediction in a new process would
+            # wait 0.2 s for it.
             import sitstand.optimize.sqp  # noqa: F401
         context = multiprocessing.get_context("fork")
         with context.Pool(used) as pool:

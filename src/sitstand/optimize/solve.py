@@ -191,6 +191,13 @@ def _violations(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarra
     return np.where(np.isnan(values), np.inf, v)
 
 
+def needs_sqp(compiled: Any, method: str = "ipopt") -> bool:
+    """Whether :func:`solve` may use :mod:`sitstand.optimize.sqp` (its evaluators, the
+    back-off's re-solves): with any method but IPOPT, and on a problem with per-sample
+    rows, the only kind whose dense re-check can start the back-off's walk."""
+    return method != "ipopt" or bool(compiled.n_per_sample)
+
+
 def solve(
     compiled: Any,
     parameters: Any = None,
