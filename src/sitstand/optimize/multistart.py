@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from sitstand.errors import InputError
+from sitstand.optimize.abandon import ABANDON_AFTER
 from sitstand.optimize.solve import SolveResult, initial_x, needs_sqp, solve
 
 
@@ -111,7 +112,8 @@ def random_starts(
 
 Start = tuple[int | None, np.ndarray, str | None]
 """One start of :func:`solve_starts`: ``(seed, x0, label)``. ``seed`` is recorded in the
-result (None: not a random start); ``label`` goes to its ``extra["start"]``."""
+result (None or negative: not a random start); ``label`` goes to its ``extra["start"]``.
+A random start may be abandoned (:mod:`sitstand.optimize.abandon`), the others never."""
 
 _WORKER: dict[str, Any] = {}
 
@@ -119,7 +121,9 @@ _WORKER: dict[str, Any] = {}
 def _solve_one(job: Start) -> SolveResult:
     seed, x0, label = job
     kwargs = _WORKER["kwargs"]
-    result = solve(_WORKER["compiled"], initial=x0, seed=seed, **kwargs)
+    seeded = seed is not None and seed >= 0
+    result = solve(_WORKER["compiled"], initial=x0, seed=seed,
+                   abandon_after=ABANDON_AFTER if seeded else None, **kwargs)
     if label is not None:
         result.extra["start"] = label
     return result
@@ -176,6 +180,9 @@ def multistart(
     f_tolerance: float = 1e-6,
 ) -> MultistartResult:
     """Solve from ``starts`` seeded random starts; return the best and the distinct optima.
+
+    A seeded start still far from feasible after many iterations is abandoned
+    (:mod:`sitstand.optimize.abandon`); the default start (``include_default``) never is.
 
     Args:
         compiled: a built problem.

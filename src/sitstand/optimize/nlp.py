@@ -41,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from sitstand.errors import InputError
+from sitstand.optimize.abandon import AbandonWatch
 from sitstand.optimize.criteria import Criterion
 from sitstand.optimize.jit import compile_tracked
 from sitstand.optimize.problem import Problem, constraint_samples, fixed_mask, sample_points
@@ -292,6 +293,7 @@ class CompiledProblem:
     _warm_solver: Any = field(default=None, repr=False)
     _evaluators: Any = field(default=None, repr=False)
     _default_arguments: dict[str, Any] | None = field(default=None, repr=False)
+    _watched: tuple[Any, AbandonWatch] | None = field(default=None, repr=False)
 
     def upgradable(self) -> bool:
         """True once every optimised library this build waited for exists: a new
@@ -562,6 +564,22 @@ class CompiledProblem:
         if count not in self._probes:
             self._probes[count] = _mapped_probe(self.probe, count)
         return self._probes[count]
+
+    def watched_solver(self) -> tuple[Any, AbandonWatch]:
+        """The same NLP and IPOPT options, with an iteration callback that may abandon a
+        seeded start (:mod:`sitstand.optimize.abandon`), and that callback (built on
+        first use). A separate solver: the callback runs at every iteration (CasADi
+        keeps IPOPT's iteration history only where it calls it), and the other solves
+        keep the solver without it."""
+        if self._watched is None:
+            options = _solver_options(self.ipopt_options, expand=self.expand,
+                                      jit=self.jit and self.mode != "structured")
+            options.update(self.derivative_options)
+            watch = AbandonWatch(self.x_layout.size, len(self.lbg))
+            options.update(iteration_callback=watch, iteration_callback_step=1)
+            self._watched = (ca.nlpsol("nlp_watched", "ipopt", self.nlp_function, options),
+                             watch)
+        return self._watched
 
     def warm_solver(self) -> Any:
         """The same NLP with IPOPT's warm-start options (built on first use)."""

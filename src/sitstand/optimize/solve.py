@@ -6,8 +6,9 @@ wrong in a way visible before solving raises :class:`~sitstand.errors.InputError
 Statuses: ``"solved"``, ``"acceptable"`` (IPOPT's acceptable level), ``"infeasible"``
 (the message names the constraint that could not be met), ``"max_iterations"``,
 ``"time_limit"``, ``"violated_between_samples"`` (solved at the samples, but the dense
-re-check still finds a violation above the tolerance), ``"failed"`` (anything else,
-including an evaluation error; the message says what).
+re-check still finds a violation above the tolerance), ``"abandoned"`` (a seeded start
+still far from feasible after many iterations, :mod:`sitstand.optimize.abandon`),
+``"failed"`` (anything else, including an evaluation error; the message says what).
 
 The dense re-check: every signal constraint and the joint ranges are evaluated on
 ``dense_factor·(N − 1) + 1`` uniform times. A constraint that is active can dip between
@@ -38,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from sitstand.errors import InputError
+from sitstand.optimize.abandon import STOPPED
 from sitstand.optimize.nlp import RowKind
 from sitstand.trajectory.bspline import BSplineTrajectory, ClampedCubicBSpline
 
@@ -210,6 +212,7 @@ def solve(
     seed: int | None = None,
     method: str = "ipopt",
     cold: str = "ipopt",
+    abandon_after: int | None = None,
 ) -> SolveResult:
     """Solve the built problem once.
 
@@ -242,6 +245,10 @@ def solve(
             re-solves try the SQP with any method.
         cold: the method of the SQP's fallback (``"ipopt"`` or ``"interior"``), the
             cold solve from ``initial``'s motion.
+        abandon_after: IPOPT's cold solve from ``initial`` stops (status
+            ``"abandoned"``) if some row is still far from feasible at this iteration or
+            a later check (:mod:`sitstand.optimize.abandon`; the multistart's seeded
+            starts). None: never.
 
     Raises:
         InputError: only for input that is wrong before solving.
@@ -283,6 +290,7 @@ def solve(
             call["lam_x0"], call["lam_g0"] = lam
             solver = compiled.warm_solver()
         t0 = time.perf_counter()
+        stopped = None
         try:
             if evaluators is None:
                 fast = None
@@ -308,6 +316,15 @@ def solve(
                 else:
                     sol, by = compiled.solver(**cold_call), "ipopt"
                     stats = compiled.solver.stats()
+            elif abandon_after is not None and lam is None and not refinements and len(lbg_k):
+                solver, watch = compiled.watched_solver()
+                watch.arm(lbg_k, ubg_k, abandon_after)
+                try:
+                    sol, by = solver(**call), "ipopt"
+                finally:
+                    stopped = watch.stopped
+                    watch.disarm()
+                stats = solver.stats()
             else:
                 sol, by = solver(**call), "ipopt"
                 stats = solver.stats()
@@ -324,6 +341,8 @@ def solve(
         g = np.asarray(sol["g"], dtype=float).reshape(-1)
         return_status = str(stats.get("return_status", "unknown"))
         status = _IPOPT_STATUS.get(return_status, "failed")
+        if return_status == STOPPED and stopped is not None:
+            status = "abandoned"
         if not np.all(np.isfinite(x)):
             status = "failed"
         if status in SUCCESS:
@@ -495,8 +514,11 @@ def _result(
     tol = compiled.problem.tolerance
     if status in SUCCESS and v_dense > tol:
         status = "violated_between_samples"
-    if status == "infeasible" or (status not in SUCCESS and violation > tol and worst):
-        where = f" at t = {worst_t:.3f} s" if worst_t is not None else ""
+    where = f" at t = {worst_t:.3f} s" if worst_t is not None else ""
+    if status == "abandoned":
+        message = (f"{status}: still far from feasible after {iterations} iterations "
+                   f"({worst!r} violated by {violation:.3g}{where})")
+    elif status == "infeasible" or (status not in SUCCESS and violation > tol and worst):
         message = f"{status}: {worst!r} cannot be met (violated by {violation:.3g}{where})"
     elif status == "violated_between_samples":
         message = f"{status}: {worst!r} violated by {v_dense:.3g} at t = {dense['time']:.3f} s"

@@ -601,9 +601,14 @@ def _duration(scenario: Scenario) -> Duration:
 
 
 def _best(results: list[SolveResult]) -> SolveResult:
+    """The best success; where none succeeded, the failure to report: one that ran to
+    its end before an abandoned seeded start (a scenario's verdict never rests on a
+    random start alone, :mod:`sitstand.optimize.abandon`), then the least violation."""
     solved = [r for r in results if r.success]
-    pool = solved or results
-    return min(pool, key=lambda r: (r.constraint_violation if not solved else 0.0, r.objective))
+    if solved:
+        return min(solved, key=lambda r: r.objective)
+    return min(results, key=lambda r: (r.status == "abandoned", r.constraint_violation,
+                                       r.objective))
 
 
 def _trajectory(sc: Scenario, model: ScenarioModel, dense: dict[str, Any]) -> dict[str, np.ndarray]:
