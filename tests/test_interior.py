@@ -15,6 +15,7 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 import pytest
+from forked import side_by_side
 
 from sitstand.errors import InputError
 from sitstand.optimize import random_starts, solve_starts
@@ -195,12 +196,16 @@ def test_the_interior_point_equals_ipopt_on_20_random_subjects(spring_relaxed):
     the interior point reaches 3510.5 either way."""
     compiled = spring_relaxed
     sc = load_scenario("aided-spring")
-    answered = same = 0
-    for k, subject in enumerate(_twenty_subjects(sc)):
+
+    def case(item):
+        k, subject = item
         numbers = _numbers(sc.with_subject(subject))
         fast = compiled.solve(method="interior", refine=False, **numbers)
-        same += _at_ipopts_optimum(fast, compiled.solve(refine=False, **numbers), k)
-        answered += fast.extra["method"] == "interior"
+        same = _at_ipopts_optimum(fast, compiled.solve(refine=False, **numbers), k)
+        return same, fast.extra["method"] == "interior"
+
+    outcomes = side_by_side(case, enumerate(_twenty_subjects(sc)))
+    same, answered = (sum(column) for column in zip(*outcomes))
     assert same >= 18  # 19 measured: one to spare, as rounding moves IPOPT's path
     assert answered >= 18
 
@@ -216,15 +221,19 @@ def test_the_unaided_rise_within_strength_on_20_random_subjects():
                  starts=1)
     predictor = prepare(sc)
     assert solve_method(sc, predictor.compiled) == "interior"
-    same = answered = 0
-    for k, subject in enumerate(_twenty_subjects(sc)):
-        case = sc.with_subject(subject)
-        fast = predictor.predict(case, processes=1)
-        reference = predictor.predict(replace(case, solver="ipopt"), processes=1)
+
+    def case(item):
+        k, subject = item
+        person = sc.with_subject(subject)
+        fast = predictor.predict(person, processes=1)
+        reference = predictor.predict(replace(person, solver="ipopt"), processes=1)
         assert fast.status == reference.status, k
         assert fast.summary["solver"]["strength_rows"] == "imposed", k
-        same += _at_ipopts_optimum(fast.best, reference.best, k)
-        answered += fast.summary["solver"]["method"] == "interior"
+        same = _at_ipopts_optimum(fast.best, reference.best, k)
+        return same, fast.summary["solver"]["method"] == "interior"
+
+    outcomes = side_by_side(case, enumerate(_twenty_subjects(sc)))
+    same, answered = (sum(column) for column in zip(*outcomes))
     assert same >= 19
     assert answered >= 19
 
@@ -314,17 +323,24 @@ def test_the_interior_point_equals_ipopt_on_20_subjects_with_the_pushing_device(
     bind). All 25 at IPOPT's optimum to 1e-6 when this was written, all answered by the
     interior point, in 5.8 s against IPOPT's 13.1 s for the relaxed ones."""
     predictor, sc = pushing
-    answered = same = 0
-    for k, subject in enumerate(_twenty_subjects(sc)):
+    assert predictor.compiled is not None  # built here once, not in each child
+
+    def case(item):
+        k, subject = item
         numbers = _numbers(sc.with_subject(subject))
         problems = [(predictor.relaxed.compiled, None)]
         if k % 4 == 0:
             relaxed = predictor.relaxed.compiled.solve(method="interior", **numbers)
             problems.append((predictor.compiled, _motion(relaxed)))
+        same = answered = 0
         for compiled, start in problems:
             fast = compiled.solve(initial=start, method="interior", refine=False, **numbers)
             reference = compiled.solve(initial=start, refine=False, **numbers)
             same += _at_ipopts_optimum(fast, reference, k)
             answered += fast.extra["method"] == "interior"
+        return same, answered
+
+    outcomes = side_by_side(case, enumerate(_twenty_subjects(sc)))
+    same, answered = (sum(column) for column in zip(*outcomes))
     assert same >= 24  # 25 of 25 measured: one to spare, as rounding moves IPOPT's path
     assert answered >= 24

@@ -14,6 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from forked import side_by_side
 
 from sitstand.scenarios.predict import _motion, _numbers, prepare, solve_method
 from sitstand.scenarios.scenario import load_scenario
@@ -133,21 +134,25 @@ def test_fast_path_equals_ipopt_on_20_random_subjects(solver):
     previous = predictor.predict(processes=1)
     assert previous.best.extra["method"] == solver
     rng = np.random.default_rng(14)
-    by_sqp = same = 0
-    for k in range(20):
-        s = sc.subject
-        subject = replace(s, mass_kg=s.mass_kg * rng.uniform(0.95, 1.05),
-                          height_m=s.height_m * rng.uniform(0.97, 1.03))
+    s = sc.subject
+    subjects = [replace(s, mass_kg=s.mass_kg * rng.uniform(0.95, 1.05),
+                        height_m=s.height_m * rng.uniform(0.97, 1.03)) for _ in range(20)]
+
+    def case(item):
+        k, subject = item
         warm, cold, valid = _like_with_like(predictor, previous, sc.with_subject(subject))
         assert cold.success and warm.best.success, k
         assert warm.success == valid, k
         assert warm.best.extra["method"] in ("sqp", solver), k
-        by_sqp += warm.best.extra["method"] == "sqp"
-        if warm.best.objective == pytest.approx(cold.objective, rel=1e-6):
-            same += 1
-        else:  # another local optimum, reached by the SQP's continuation
+        if warm.best.objective != pytest.approx(cold.objective, rel=1e-6):
+            # another local optimum, reached by the SQP's continuation
             assert warm.best.extra["method"] == "sqp", k
             assert warm.best.objective == pytest.approx(cold.objective, rel=1.5e-2), k
             assert warm.best.objective <= cold.objective * (1 + 1e-4), k
+            return False, True
+        return True, warm.best.extra["method"] == "sqp"
+
+    outcomes = side_by_side(case, enumerate(subjects))
+    same, by_sqp = (sum(column) for column in zip(*outcomes))
     assert same >= 13  # 14 and 17 measured: one to spare, as rounding moves IPOPT's path
     assert by_sqp >= 16
