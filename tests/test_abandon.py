@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import importlib
+from dataclasses import replace
 from functools import cache
 
 import casadi as ca
@@ -124,3 +125,22 @@ def test_a_verdict_never_rests_on_an_abandoned_start_alone():
     assert _best([abandoned]) is abandoned
     solved = _failed("solved", 0.0, 5e3)
     assert _best([abandoned, infeasible, solved]) is solved
+
+
+def test_a_prediction_counts_its_abandoned_starts_and_answers_from_the_others(monkeypatch):
+    """The unaided rise with the knee's torque at most 140 N·m (200 rows in its relaxed
+    problem, IPOPT's), every seeded start watched from iteration 0: those far from
+    feasible at their start are abandoned there, and the summary counts them."""
+    sc = load_preset("unaided")
+    sc = replace(sc, starts=4, solver="ipopt",
+                 limits=replace(sc.limits, torque_max={"knee": 140.0}))
+    predictor = prepare(sc)
+    reference = predictor.predict(processes=1)
+    monkeypatch.setattr(multistart, "ABANDON_AFTER", 0)
+    watched = predictor.predict(processes=1)
+    abandoned = [r for r in watched.results if r.status == "abandoned"]
+    assert abandoned and all(r.seed is not None and r.iterations == 0 for r in abandoned)
+    assert watched.summary["solver"]["abandoned"] == len(abandoned)
+    assert reference.summary["solver"]["abandoned"] == 0
+    assert watched.results[0].status == reference.results[0].status  # the default start
+    assert watched.success and watched.best.objective >= reference.best.objective - 1e-9

@@ -86,6 +86,7 @@ LABELS: dict[str, Label] = {
     "solver.iterations": Label("solver: iterations of the best start"),
     "solver.starts": Label("solver: starts run"),
     "solver.successes": Label("solver: starts that converged"),
+    "solver.abandoned": Label("solver: seeded starts abandoned, still far from feasible"),
     "solver.build_time_s": Label("solver: time to build the problem", "s", digits=3),
     "solver.solve_time_s": Label("solver: time of the best start's solve", "s", digits=3),
     "solver.wall_time_s": Label("solver: wall time, all starts", "s", digits=3),

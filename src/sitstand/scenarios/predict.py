@@ -559,8 +559,10 @@ def solve(
         prediction = predictor.predict(starts=n, processes=processes, start_from=start_from)
     if progress is not None:
         s = prediction.summary["solver"]
+        abandoned = f", {s['abandoned']} abandoned" if s["abandoned"] else ""
         progress(f"{scenario.name}: {prediction.status} ({s['successes']}/{s['starts']} starts "
-                 f"solved, best in {s['iterations']} iterations, {s['wall_time_s']:.2f} s)")
+                 f"solved{abandoned}, best in {s['iterations']} iterations, "
+                 f"{s['wall_time_s']:.2f} s)")
     return prediction
 
 
@@ -731,6 +733,7 @@ def _summary(
             "wall_time_s": float(wall),
             "starts": len(results),
             "successes": sum(bool(r.success) for r in results),
+            "abandoned": sum(r.status == "abandoned" for r in results),
             "objective": float(best.objective),
         },
         "actuated": list(sc.actuated),
