@@ -11,15 +11,21 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from sitstand.optimize.abandon import CHECK_EVERY, FAR_FROM_FEASIBLE, STOPPED, AbandonWatch
+from sitstand.optimize.abandon import (
+    ABANDON_AFTER,
+    CHECK_EVERY,
+    FAR_FROM_FEASIBLE,
+    STOPPED,
+    AbandonWatch,
+)
 from sitstand.optimize.multistart import random_starts, solve_starts
 from sitstand.optimize.nlp import CompiledProblem
 from sitstand.optimize.solve import SolveResult, initial_x, solve
-from sitstand.scenarios.predict import _best, prepare
+from sitstand.scenarios.predict import _best, abandon_after, prepare
 from sitstand.scenarios.scenario import load_preset
 
-multistart = importlib.import_module("sitstand.optimize.multistart")
 abandon = importlib.import_module("sitstand.optimize.abandon")
+predict_module = importlib.import_module("sitstand.scenarios.predict")
 
 
 def _toy(watch: AbandonWatch | None) -> ca.Function:
@@ -101,14 +107,21 @@ def test_a_watched_run_that_is_not_abandoned_is_the_run_without_the_watch(monkey
     assert np.array_equal(watched.x, plain.x) and np.array_equal(watched.lam_g, plain.lam_g)
 
 
-def test_only_seeded_starts_are_abandoned(monkeypatch):
+def test_only_seeded_starts_are_abandoned():
     compiled, default, far = _unaided_full()
-    monkeypatch.setattr(multistart, "ABANDON_AFTER", 0)
     optimum = solve(compiled, initial=default).x  # feasible: nothing to abandon there
     jobs = [(None, far, "a named motion"), (-1, far, None), (0, far, None), (1, optimum, None)]
-    results, _ = solve_starts(compiled, jobs, processes=1)
+    results, _ = solve_starts(compiled, jobs, processes=1, abandon_after=0)
     assert [r.status == "abandoned" for r in results] == [False, False, True, False]
     assert results[3].success
+    unwatched, _ = solve_starts(compiled, jobs[2:3], processes=1)  # abandon_after None: never
+    assert unwatched[0].status != "abandoned"
+
+
+def test_only_the_hands_on_a_support_abandon_seeded_starts():
+    assert [abandon_after(load_preset(name)) for name in
+            ("armrests", "grab-bar", "unaided", "aided", "aided-spring", "helper")] == \
+        [ABANDON_AFTER, ABANDON_AFTER, None, None, None, None]
 
 
 def _failed(status: str, violation: float, objective: float) -> SolveResult:
@@ -129,14 +142,16 @@ def test_a_verdict_never_rests_on_an_abandoned_start_alone():
 
 def test_a_prediction_counts_its_abandoned_starts_and_answers_from_the_others(monkeypatch):
     """The unaided rise with the knee's torque at most 140 N·m (200 rows in its relaxed
-    problem, IPOPT's), every seeded start watched from iteration 0: those far from
-    feasible at their start are abandoned there, and the summary counts them."""
+    problem, IPOPT's), every seeded start watched from iteration 0 (the hands on a
+    support's rule, here so that it runs in seconds): those far from feasible at their
+    start are abandoned there, and the summary counts them."""
     sc = load_preset("unaided")
     sc = replace(sc, starts=4, solver="ipopt",
                  limits=replace(sc.limits, torque_max={"knee": 140.0}))
     predictor = prepare(sc)
     reference = predictor.predict(processes=1)
-    monkeypatch.setattr(multistart, "ABANDON_AFTER", 0)
+    assert abandon_after(sc) is None
+    monkeypatch.setattr(predict_module, "abandon_after", lambda scenario: 0)
     watched = predictor.predict(processes=1)
     abandoned = [r for r in watched.results if r.status == "abandoned"]
     assert abandoned and all(r.seed is not None and r.iterations == 0 for r in abandoned)

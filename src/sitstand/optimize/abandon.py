@@ -1,4 +1,4 @@
-"""Giving up on a random start that is getting nowhere (the multistart's seeded starts).
+"""Giving up on a random start that is getting nowhere (the hands on a support).
 
 A seeded start is a random motion; on the hands-on strategies most are far from any
 feasible rise (a hand out of the arm's reach for half the rise, shoulder torques tens of
@@ -18,14 +18,24 @@ default start and 7 seeded ones: every row's violation at IPOPT's iterations 0, 
 * The best optimum of each of the 8 subjects came from a start that was feasible (to
   1e-2) by iteration 100.
 
-So a seeded start that still violates some row by more than ``FAR_FROM_FEASIBLE`` (in the
-row's own units) at iteration ``ABANDON_AFTER`` or a later check is abandoned (status
-``"abandoned"``), and the multistart's other starts decide: on the data above, the same
-best optimum for all 8 subjects, and 17 675 IPOPT iterations down to 4 957. The default
-start and named motions (the unaided rise, a relaxed optimum) are never abandoned: a
-scenario's verdict, infeasible included, never rests on a random start alone. The check
-runs inside IPOPT (its iteration callback, every ``CHECK_EVERY`` iterations), so a run
-that is not abandoned is exactly the run without the check (tested to the bit).
+So there a seeded start that still violates some row by more than ``FAR_FROM_FEASIBLE``
+(in the row's own units) at iteration ``ABANDON_AFTER`` or a later check is abandoned
+(status ``"abandoned"``), and the multistart's other starts decide: on the data above,
+the same best optimum for all 8 subjects, and 17 675 IPOPT iterations down to 4 957.
+
+It is not a rule for every problem, and the caller chooses where it applies
+(:func:`~sitstand.optimize.multistart.solve_starts`' ``abandon_after``; predictions:
+:func:`sitstand.scenarios.predict.abandon_after`, the hands on a support only). On the
+pushing device's relaxed problem (IPOPT alone, 3 subjects, 7 seeded starts each), 17 of
+the 18 seeded starts that converged were still violating a row by 39-6 400 at iteration
+100, and all 18 reached their subject's best optimum, at iterations 211-424.
+
+The default start and named motions (the unaided rise, a relaxed optimum) are never
+abandoned: a scenario's verdict, infeasible included, never rests on a random start
+alone. The check runs inside IPOPT (its iteration callback), so a run that is not
+abandoned is exactly the run without the check (tested to the bit). The watch counts
+IPOPT's calls of it, once an iteration and a few more around its restoration phase, so
+a run stops at about its 100th iteration (IPOPT's count: 91-100).
 """
 
 from __future__ import annotations

@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from sitstand.errors import InputError
-from sitstand.optimize.abandon import ABANDON_AFTER
 from sitstand.optimize.solve import SolveResult, initial_x, needs_sqp, solve
 
 
@@ -113,7 +112,8 @@ def random_starts(
 Start = tuple[int | None, np.ndarray, str | None]
 """One start of :func:`solve_starts`: ``(seed, x0, label)``. ``seed`` is recorded in the
 result (None or negative: not a random start); ``label`` goes to its ``extra["start"]``.
-A random start may be abandoned (:mod:`sitstand.optimize.abandon`), the others never."""
+A random start may be abandoned (:func:`solve_starts`' ``abandon_after``), the others
+never."""
 
 _WORKER: dict[str, Any] = {}
 
@@ -123,14 +123,15 @@ def _solve_one(job: Start) -> SolveResult:
     kwargs = _WORKER["kwargs"]
     seeded = seed is not None and seed >= 0
     result = solve(_WORKER["compiled"], initial=x0, seed=seed,
-                   abandon_after=ABANDON_AFTER if seeded else None, **kwargs)
+                   abandon_after=_WORKER["abandon_after"] if seeded else None, **kwargs)
     if label is not None:
         result.extra["start"] = label
     return result
 
 
 def solve_starts(
-    compiled: Any, jobs: list[Start], processes: int = 2, **numbers: Any
+    compiled: Any, jobs: list[Start], processes: int = 2, abandon_after: int | None = None,
+    **numbers: Any,
 ) -> tuple[list[SolveResult], int]:
     """Solve from each start, side by side in ``processes`` forked workers (1, or in a
     daemonic process, which may not fork: in this process, one after the other).
@@ -139,6 +140,8 @@ def solve_starts(
     order of ``jobs``, do not depend on ``processes``.
 
     Args:
+        abandon_after: a random start's IPOPT solve stops if it is still far from
+            feasible at this iteration (:mod:`sitstand.optimize.abandon`); None: never.
         numbers: ``parameters``, ``boundary``, ``duration``, as in
             :func:`~sitstand.optimize.solve.solve`.
 
@@ -147,7 +150,7 @@ def solve_starts(
     """
     if processes < 1:
         raise InputError(f"processes: must be >= 1, got {processes}")
-    _WORKER.update(compiled=compiled, kwargs=numbers)
+    _WORKER.update(compiled=compiled, kwargs=numbers, abandon_after=abandon_after)
     used = min(processes, len(jobs))
     try:
         if (used <= 1 or "fork" not in multiprocessing.get_all_start_methods()
@@ -180,9 +183,6 @@ def multistart(
     f_tolerance: float = 1e-6,
 ) -> MultistartResult:
     """Solve from ``starts`` seeded random starts; return the best and the distinct optima.
-
-    A seeded start still far from feasible after many iterations is abandoned
-    (:mod:`sitstand.optimize.abandon`); the default start (``include_default``) never is.
 
     Args:
         compiled: a built problem.

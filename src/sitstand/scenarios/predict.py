@@ -31,6 +31,7 @@ from sitstand.optimize import (
     random_starts,
     solve_starts,
 )
+from sitstand.optimize.abandon import ABANDON_AFTER
 from sitstand.optimize.multistart import Start, distinct_optima
 from sitstand.optimize.solve import initial_x
 from sitstand.scenarios.model import (
@@ -281,8 +282,8 @@ class Predictor:
             seeded = random_starts(compiled, n_starts - 1, sc.seed, args=args)
             jobs += [(k, x0, None) for k, x0 in enumerate(seeded)]
         jobs += [(None, initial_x(compiled, motion, args), label) for label, motion in others]
-        return solve_starts(compiled, jobs, processes, method=solve_method(sc, compiled),
-                            **numbers)[0]
+        return solve_starts(compiled, jobs, processes, abandon_after=abandon_after(sc),
+                            method=solve_method(sc, compiled), **numbers)[0]
 
     def evaluate(self, prediction: Prediction, s: np.ndarray) -> dict[str, Any]:
         """A prediction's solved motion and every signal at normalised times ``s``.
@@ -350,6 +351,21 @@ def _numbers(sc: Scenario) -> dict[str, Any]:
 
 HANDS_ON_SUPPORT = ("armrests", "grab-bar")
 """The assists whose problems ``"auto"`` leaves to IPOPT (see :func:`solve_method`)."""
+
+
+def abandon_after(sc: Scenario) -> int | None:
+    """From which IPOPT iteration a seeded start of ``sc`` that is still far from feasible
+    is abandoned (:mod:`sitstand.optimize.abandon`), or None: never.
+
+    Only the hands on a support, where it was measured: there a seeded start that far
+    from feasible at iteration 100 never reached a better optimum than the other starts
+    (8 subjects, 56 seeded starts). Not elsewhere: on the pushing device's relaxed
+    problem (IPOPT alone, 3 subjects, 7 seeded starts each) 17 of the 18 seeded starts
+    that converged were still violating a row by 39-6 400 (its own units) at iteration
+    100, and all 18 reached their subject's best optimum, at iterations 211-424.
+    """
+    kind = sc.assist.kind if sc.assist is not None else None
+    return ABANDON_AFTER if kind in HANDS_ON_SUPPORT else None
 
 
 def solve_method(sc: Scenario, compiled: CompiledProblem) -> str:
