@@ -5,9 +5,9 @@ feasible rise (a hand out of the arm's reach for half the rise, shoulder torques
 times the arm's strength), and IPOPT then spends its 500 iterations without ever
 becoming feasible (15-70 ms an iteration, two runs side by side). Measured on the
 relaxed problems of the armrests and the grab bar (December 24), for 4 seeded subjects
-each (mass ±20 %, stature ±7 %), from the
-default start and 7 seeded ones: every row's violation at IPOPT's iterations 0, 50, 100,
-... (what this watch sees) and each run's outcome.
+each (mass ±20 %, stature ±7 %), from the default start and 7 seeded ones: every row's
+violation at IPOPT's iterations 0, 50, 100, ... (what this watch sees) and each run's
+outcome.
 
 * Of the 56 seeded starts, 29 never became feasible: 28 reached 500 iterations (7-35 s
   each, two runs side by side), one was declared infeasible after 449. At iteration 100

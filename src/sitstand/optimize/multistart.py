@@ -141,7 +141,8 @@ def solve_starts(
 
     Args:
         abandon_after: a random start's IPOPT solve stops if it is still far from
-            feasible at this iteration (:mod:`sitstand.optimize.abandon`); None: never.
+            feasible at this iteration or a later check (:mod:`sitstand.optimize.abandon`;
+            predictions: the hands on a support). None: never.
         numbers: ``parameters``, ``boundary``, ``duration``, as in
             :func:`~sitstand.optimize.solve.solve`.
 
