@@ -572,27 +572,26 @@ class CompiledProblem:
         keeps IPOPT's iteration history only where it calls it), and the other solves
         keep the solver without it."""
         if self._watched is None:
-            options = _solver_options(self.ipopt_options, expand=self.expand,
-                                      jit=self.jit and self.mode != "structured")
-            options.update(self.derivative_options)
             watch = AbandonWatch(self.x_layout.size, len(self.lbg))
-            options.update(iteration_callback=watch, iteration_callback_step=1)
-            self._watched = (ca.nlpsol("nlp_watched", "ipopt", self.nlp_function, options),
-                             watch)
+            self._watched = (self._another_solver("nlp_watched", {}, iteration_callback=watch,
+                                                  iteration_callback_step=1), watch)
         return self._watched
 
     def warm_solver(self) -> Any:
         """The same NLP with IPOPT's warm-start options (built on first use)."""
         if self._warm_solver is None:
-            options = _solver_options(
-                {**self.ipopt_options, "warm_start_init_point": "yes",
-                 "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,
-                 "mu_init": 1e-5},
-                expand=self.expand, jit=self.jit and self.mode != "structured",
-            )
-            options.update(self.derivative_options)
-            self._warm_solver = ca.nlpsol("nlp_warm", "ipopt", self.nlp_function, options)
+            self._warm_solver = self._another_solver(
+                "nlp_warm", {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
+                             "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-5})
         return self._warm_solver
+
+    def _another_solver(self, name: str, ipopt: dict[str, Any], **options: Any) -> Any:
+        """IPOPT on the same NLP and derivatives as ``solver``, with these IPOPT options
+        over the problem's and these solver options added."""
+        settings = _solver_options({**self.ipopt_options, **ipopt}, expand=self.expand,
+                                   jit=self.jit and self.mode != "structured")
+        settings.update(self.derivative_options, **options)
+        return ca.nlpsol(name, "ipopt", self.nlp_function, settings)
 
     def evaluators(self, P: np.ndarray) -> Any:
         """The NLP's value and exact derivatives as NumPy calls at parameters ``P``

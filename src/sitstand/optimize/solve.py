@@ -316,17 +316,17 @@ def solve(
                 else:
                     sol, by = compiled.solver(**cold_call), "ipopt"
                     stats = compiled.solver.stats()
-            elif abandon_after is not None and lam is None and not refinements and len(lbg_k):
-                solver, watch = compiled.watched_solver()
-                watch.arm(lbg_k, ubg_k, abandon_after)
+            else:
+                watch = None
+                if abandon_after is not None and lam is None and not refinements and len(lbg_k):
+                    solver, watch = compiled.watched_solver()
+                    watch.arm(lbg_k, ubg_k, abandon_after)
                 try:
                     sol, by = solver(**call), "ipopt"
                 finally:
-                    stopped = watch.stopped
-                    watch.disarm()
-                stats = solver.stats()
-            else:
-                sol, by = solver(**call), "ipopt"
+                    if watch is not None:
+                        stopped = watch.stopped
+                        watch.disarm()
                 stats = solver.stats()
             if not refinements:
                 answered_by = by
