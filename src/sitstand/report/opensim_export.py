@@ -56,7 +56,6 @@ from pathlib import Path
 from xml.sax.saxutils import escape
 
 import numpy as np
-from scipy.interpolate import BPoly
 
 from sitstand.dynamics.ground import Feet
 from sitstand.errors import InputError
@@ -77,6 +76,7 @@ from sitstand.report.run import (
     rate_keys,
     series,
 )
+from sitstand.trajectory import hermite
 
 MAX_STEP_S = 0.001
 """Largest step between samples of ``motion.mot``, s (1 kHz).  OpenSim's quintic splines
@@ -141,11 +141,9 @@ def _pad(end: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """
     P = PAD_S
     rest = end[:, 0] + end[:, 1] * P / 2 + end[:, 2] * P**2 / 10 + end[:, 3] * P**3 / 120
-    out = np.empty((offsets.size, end.shape[0]))
-    for i in range(end.shape[0]):
-        poly = BPoly.from_derivatives([0.0, P], [list(end[i]), [rest[i], 0.0, 0.0, 0.0, 0.0]])
-        out[:, i] = poly(np.minimum(offsets, P))
-    return out
+    at_rest = np.column_stack([rest, np.zeros((end.shape[0], 4))])
+    c = hermite.coefficients(end, at_rest, P)  # (n, 10)
+    return hermite.evaluate(c, (np.minimum(offsets, P) / P)[:, None], P)  # (M, n)
 
 
 def end_states(time: np.ndarray, q: np.ndarray, qd: np.ndarray,
@@ -168,12 +166,12 @@ def end_states(time: np.ndarray, q: np.ndarray, qd: np.ndarray,
     if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
         return first, last
     first[:, 1], first[:, 2], last[:, 1], last[:, 2] = qd[0], qdd[0], qd[-1], qdd[-1]
-    for i in range(n):
-        for rows, out, at in (([0, 1], first, time[0]), ([-2, -1], last, time[-1])):
-            poly = BPoly.from_derivatives(
-                time[rows], np.column_stack([q[rows, i], qd[rows, i], qdd[rows, i]]))
-            out[i, 3] = poly.derivative(3)(at)
-            out[i, 4] = poly.derivative(4)(at)
+    for (a, b), out, u in (((0, 1), first, 0.0), ((-2, -1), last, 1.0)):
+        h = time[b] - time[a]
+        c = hermite.coefficients(np.column_stack([q[a], qd[a], qdd[a]]),
+                                 np.column_stack([q[b], qd[b], qdd[b]]), h)  # (n, 6)
+        out[:, 3] = hermite.evaluate(c, u, h, derivative=3)
+        out[:, 4] = hermite.evaluate(c, u, h, derivative=4)
     return first, last
 
 
@@ -192,10 +190,12 @@ def motion_samples(run: RunResult) -> tuple[tuple[str, ...], np.ndarray, np.ndar
         fine = np.concatenate(
             [time[k] + np.arange(m) * steps[k] / m for k, m in enumerate(parts)] + [time[-1:]]
         )
-        q_fine = np.empty((fine.size, q.shape[1]))
-        for i in range(q.shape[1]):
-            hermite = BPoly.from_derivatives(time, np.column_stack([q[:, i], qd[:, i], qdd[:, i]]))
-            q_fine[:, i] = hermite(fine)
+        # the quintic Hermite interpolant of (q, q̇, q̈) on each interval between samples
+        k = np.clip(np.searchsorted(time, fine, side="right") - 1, 0, time.size - 2)
+        states = np.stack([q, qd, qdd], axis=-1)  # (N, n, 3)
+        c = hermite.coefficients(states[:-1], states[1:], steps[:, None])  # (N - 1, n, 6)
+        q_fine = hermite.evaluate(c[k], ((fine - time[k]) / steps[k])[:, None],
+                                  steps[k][:, None])
         # the run's own samples exactly as given (the interpolant reproduces them anyway)
         index = np.searchsorted(fine, time)
         q_fine[index] = q
