@@ -21,8 +21,13 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/mypy src
 
+# The test files side by side, one per core (pytest-xdist; a file's tests stay together,
+# so its module fixtures are made once): 10.3 -> 7.7 min on 2 cores, without coverage.
+# TEST_WORKERS=0 runs them in this process, one after the other.
+TEST_WORKERS ?= auto
 test: lint chromium tcc docs
-	$(BIN)/python -m pytest --cov=sitstand --cov-report=term --durations=25
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile --cov=sitstand --cov-report=term \
+	  --durations=25
 
 # The documentation site (mkdocs.yml): the docs/ pages and the API reference from the
 # docstrings, into build/docs; --strict makes every warning an error (about 6 s).
