@@ -10,8 +10,9 @@ scale at u = 1 on degree 9 (its alternating terms), powers of v at most 6e-13 at
 end, as SciPy's Bernstein form (3e-13).
 
 Why not SciPy's ``BPoly.from_derivatives``, which computes the same polynomials (the
-tests compare them to ~1e-13): importing ``scipy.interpolate`` took 0.44 s, a tenth of
-``sitstand compare``'s wall time with the compiled-C cache warm, for three calls.
+tests compare them to ~1e-13): importing ``scipy.interpolate`` took 0.44–0.5 s of every
+results folder written, and building its polynomials for one run's motion 40–66 ms
+(here 3 ms); ``sitstand predict`` with its folder takes 2–4 s.
 """
 
 from __future__ import annotations
@@ -32,7 +33,9 @@ def _inverse(k: int) -> np.ndarray:
             falling = factorial(m) / factorial(m - j)
             A[j, m] = falling * (-0.5) ** (m - j)
             A[k + j, m] = falling * 0.5 ** (m - j)
-    return np.linalg.inv(A)
+    inverse = np.linalg.inv(A)
+    inverse.flags.writeable = False  # shared by every call (cached)
+    return inverse
 
 
 def coefficients(left: np.ndarray, right: np.ndarray, h: np.ndarray | float) -> np.ndarray:
