@@ -21,7 +21,7 @@ from sitstand.optimize.abandon import (
 from sitstand.optimize.multistart import random_starts, solve_starts
 from sitstand.optimize.nlp import CompiledProblem
 from sitstand.optimize.solve import SolveResult, initial_x, solve
-from sitstand.scenarios.predict import _best, abandon_after, prepare
+from sitstand.scenarios.predict import _best, abandon_after, prepare, seeded_draw
 from sitstand.scenarios.scenario import load_preset
 
 abandon = importlib.import_module("sitstand.optimize.abandon")
@@ -159,3 +159,24 @@ def test_a_prediction_counts_its_abandoned_starts_and_answers_from_the_others(mo
     assert reference.summary["solver"]["abandoned"] == 0
     assert watched.results[0].status == reference.results[0].status  # the default start
     assert watched.success and watched.best.objective >= reference.best.objective - 1e-9
+
+
+def test_the_hands_on_a_support_draw_closer_starts_with_the_default_design():
+    """Their seeded starts: half the spread, the default start's hand-off and forces
+    (``seeded_draw``); every other problem's draws are as before."""
+    assert seeded_draw(load_preset("armrests")) == {"spread": 0.5, "random_design": False}
+    assert seeded_draw(load_preset("grab-bar")) == {"spread": 0.5, "random_design": False}
+    for name in ("unaided", "aided", "aided-spring", "helper", "knee-assist"):
+        assert seeded_draw(load_preset(name)) == {"spread": 1.0, "random_design": True}
+
+
+def test_starts_without_random_design_keep_its_initial_values_and_the_same_motions():
+    compiled = prepare(load_preset("aided-spring")).compiled
+    drawn = random_starts(compiled, 3, seed=5)
+    kept = random_starts(compiled, 3, seed=5, random_design=False)
+    z = compiled.x_layout.z
+    start = np.array([d.start for d in compiled.problem.design]) / compiled.design_scale
+    assert np.allclose(kept[:, z], start) and not np.allclose(drawn[:, z], start)
+    others = np.ones(compiled.nx, dtype=bool)
+    others[z] = False
+    assert np.array_equal(kept[:, others], drawn[:, others])  # the same motions

@@ -72,6 +72,7 @@ def random_starts(
     seed: int = 0,
     spread: float = 1.0,
     args: dict[str, Any] | None = None,
+    random_design: bool = True,
 ) -> np.ndarray:
     """``count`` random starting points x0 (count, n_x), reproducible from ``seed``.
 
@@ -79,6 +80,9 @@ def random_starts(
     straight-line guess: ``x = line + spread · (uniform − line)`` (``spread = 1``: uniform
     in the ranges; smaller: closer to the straight line). Where a range is unbounded, a
     normal perturbation of ``spread`` times the joint's travel (at least 1) is used.
+    The design variables are drawn uniformly in their bounds, or with ``random_design =
+    False`` kept at their initial values (the default start's); their draws are made
+    either way, so that a start's motion does not depend on it.
     """
     if count < 1:
         raise InputError(f"starts: must be >= 1, got {count}")
@@ -104,6 +108,8 @@ def random_starts(
         free = np.where(np.isnan(box), normal, line + spread * (np.nan_to_num(box) - line))
         T = float(rng.uniform(dur.lower, dur.upper)) if compiled.free_T else float(args["T0"])
         z = np.array([rng.uniform(d.lower, d.upper) for d in pr.design])
+        if not random_design:
+            z = np.array([d.start for d in pr.design])
         x = compiled.encode(free, T, z)
         out.append(np.clip(x, args["lbx"], args["ubx"]))
     return np.array(out)
