@@ -18,6 +18,14 @@ import pytest
 from sitstand.optimize import jit
 
 
+@pytest.fixture(autouse=True)
+def _background_at_normal_priority(monkeypatch):
+    """The background compiler at normal priority here: with the test files side by side
+    on every core (pytest-xdist), the other core runs another file's tests, and a compiler
+    in the idle class waited past these tests' 60 s (both cores busy the whole time)."""
+    monkeypatch.setattr(jit, "background_priority", lambda: "")
+
+
 def _function() -> ca.Function:
     x = ca.SX.sym("x", 6)
     y = x

@@ -108,6 +108,13 @@ def _library(directory: Path, stem: str, name: str, source: bytes, used: tuple[s
     return directory / f"{stem}_{name}_{digest}.so"
 
 
+def background_priority() -> str:
+    """The background compiler's command prefix: the idle scheduling class where ``chrt``
+    is installed (the compiler runs only while a core is idle, so that it never slows the
+    build or solve that is waiting) and the lowest niceness."""
+    return ("chrt -i 0 " if shutil.which("chrt") else "") + "nice -n 19 "
+
+
 def _compile_later(cc: str, used: tuple[str, ...], source: bytes, library: Path) -> None:
     """Compile ``source`` into ``library`` in a low-priority background process.
 
@@ -129,8 +136,7 @@ def _compile_later(cc: str, used: tuple[str, ...], source: bytes, library: Path)
     c_file.write_bytes(source)
     out = library.with_suffix(f".{os.getpid()}.tmp")
     command = " ".join(shlex.quote(a) for a in (cc, *used, str(c_file), "-o", str(out), "-lm"))
-    idle = "chrt -i 0 " if shutil.which("chrt") else ""  # run only when a core is idle
-    script = (f"{idle}nice -n 19 {command} && mv -f {shlex.quote(str(out))} "
+    script = (f"{background_priority()}{command} && mv -f {shlex.quote(str(out))} "
               f"{shlex.quote(str(library))}; rm -f {shlex.quote(str(c_file))} "
               f"{shlex.quote(str(out))} {shlex.quote(str(pending))}")
     # Same session on purpose: with the kernel's autogroups a new session would get a
