@@ -294,6 +294,7 @@ class CompiledProblem:
     _evaluators: Any = field(default=None, repr=False)
     _default_arguments: dict[str, Any] | None = field(default=None, repr=False)
     _watched: tuple[Any, AbandonWatch] | None = field(default=None, repr=False)
+    _dense: tuple[tuple[bytes, bytes], dict[str, Any]] | None = field(default=None, repr=False)
 
     def upgradable(self) -> bool:
         """True once every optimised library this build waited for exists: a new
@@ -534,6 +535,27 @@ class CompiledProblem:
         rows = G.T if self.imposed is None else G.T[self.imposed]
         return {"t": s * T, "q": Q, "qd": Qd, "qdd": Qdd, "qddd": Qddd, "signals": signals,
                 "L": L.T, "G": rows, "E": E.T, "T": T, "C": C}
+
+    def dense_evaluation(self, x: np.ndarray, P: np.ndarray) -> dict[str, Any]:
+        """:meth:`evaluate` on the dense re-check's grid: ``dense_factor·(N − 1) + 1``
+        uniform times (the audit's, :func:`sitstand.scenarios.validity.dense_times`).
+
+        Kept for the next call at the same (x, P), so that the solver's re-check of a
+        solution (:mod:`sitstand.optimize.solve`) and the prediction's audit of it
+        evaluate the model there once (0.6–0.7 ms of the 1 991 times, unaided). The
+        arrays are read-only, as they are shared by both.
+        """
+        x, P = np.asarray(x, dtype=float), np.asarray(P, dtype=float)
+        key = (x.tobytes(), P.tobytes())
+        if self._dense is None or self._dense[0] != key:
+            pr = self.problem
+            out = self.evaluate(x, P, np.linspace(0.0, 1.0, pr.dense_factor * (pr.samples - 1) + 1))
+            for value in [*out.values(), *out["signals"].values()]:
+                if isinstance(value, np.ndarray):
+                    value.flags.writeable = False
+            self._dense = (key, out)
+        out = self._dense[1]
+        return {**out, "signals": dict(out["signals"])}
 
     def resample(self, result: Any, samples: int = 1001, parameters: Any = None) -> dict[str, Any]:
         """A solution's trajectory and every signal on ``samples`` uniform times.

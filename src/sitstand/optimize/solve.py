@@ -418,8 +418,7 @@ def _in_ipopts_shape(out: Any, status: str, inf_pr: float,
 def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str, Any]:
     """Largest violation of signal constraints and joint ranges on a dense uniform grid."""
     pr = compiled.problem
-    n_dense = pr.dense_factor * (pr.samples - 1) + 1
-    s = np.linspace(0.0, 1.0, n_dense)
+    s = np.linspace(0.0, 1.0, pr.dense_factor * (pr.samples - 1) + 1)  # dense_evaluation's
     r = compiled.n_per_sample
     per = compiled.rows.kind == RowKind.SIGNAL
     n_rows = int(per.sum())
@@ -427,7 +426,7 @@ def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str
                            "dip_lo": np.zeros(n_rows), "dip_hi": np.zeros(n_rows)}
     try:
         if r:
-            ev = compiled.evaluate(x, args["p"], s)
+            ev = compiled.dense_evaluation(x, args["p"])  # the audit's too
         else:  # no signal constraints: only the joint ranges, from the spline alone
             C, T, _ = compiled.decode(x, args["p"])
             ev = {"q": compiled._basis(s)[0] @ C, "t": s * T}

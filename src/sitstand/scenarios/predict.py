@@ -43,7 +43,7 @@ from sitstand.scenarios.model import (
     structure_key,
 )
 from sitstand.scenarios.scenario import HUMAN_JOINTS, Scenario, load_preset
-from sitstand.scenarios.validity import Check, audit, dense_times, verdict
+from sitstand.scenarios.validity import Check, audit, verdict
 
 PEAK_TOLERANCE = 1e-6
 """Relative margin within which an aided peak torque counts as not higher than unaided."""
@@ -326,9 +326,7 @@ class Predictor:
         compiled = self.compiled
         if P is None:
             P = compiled.arguments(**_numbers(scenario))["p"]
-        pr = compiled.problem
-        ev = compiled.evaluate(np.asarray(best.x, dtype=float), P,
-                               dense_times(pr.samples, pr.dense_factor))
+        ev = compiled.dense_evaluation(best.x, P)  # as the solver's re-check: once
         signals = ev["signals"]
         checks = audit(scenario, self.model, ev["t"], ev["q"], signals,
                        np.asarray(P[: compiled.n_p], dtype=float), best.design, ev["qd"])
