@@ -19,7 +19,7 @@ from forked import side_by_side
 
 from sitstand.errors import InputError
 from sitstand.optimize import random_starts, solve_starts
-from sitstand.optimize.interior import InteriorOptions, _restored, interior_point
+from sitstand.optimize.interior import InteriorOptions, _projected, _restored, interior_point
 from sitstand.optimize.solve import initial_x
 from sitstand.optimize.sqp import NlpEvaluators
 from sitstand.scenarios.goals import with_capacity
@@ -92,6 +92,41 @@ def test_the_restoration_makes_a_far_start_feasible_within_the_bounds():
     assert np.all(g <= bounds["ubg"] + 1e-6) and np.all(g >= bounds["lbg"] - 1e-6)
     assert x[0] >= 0.0 and x[2] == 0.25
     assert _restored(ev, np.array([0.1, 0.2, 0.25]), bounds, 60) == (None, 0)
+
+
+def test_the_projection_reaches_the_rows_in_few_steps_within_the_bounds():
+    """On the disc from (1.5, −0.5) (the disc's row at 2.5 against ≤ 1): Gauss–Newton
+    projections reach the rows in a few steps, x ≥ 0 and z fixed kept; from a feasible
+    start nothing moves."""
+    ev, bounds, _ = _disc()
+    x, steps = _projected(ev, np.array([1.5, -0.5, 0.25]), bounds, 10)
+    assert x is not None and 0 < steps <= 6
+    _, g = ev.f_g(x)
+    assert np.all(g <= bounds["ubg"] + 1e-6) and np.all(g >= bounds["lbg"] - 1e-6)
+    assert x[0] >= 0.0 and x[2] == 0.25
+    assert _projected(ev, np.array([0.1, 0.2, 0.25]), bounds, 10) == (None, 0)
+
+
+def test_a_start_projected_onto_the_rows_converges_sooner_at_the_same_optimum():
+    """The aided-spring's full problem from its default start (589 rows violated): the
+    barrier method from the projected start takes about half the iterations, the
+    projections' included (41 against 87 when measured), to the same optimum; where the
+    start's linearisation admits no step (a random start) nothing changes, bit for bit."""
+    compiled = prepare(load_scenario("aided-spring")).compiled
+    args = compiled.arguments()
+    ev = compiled.evaluators(args["p"])
+    bounds = {k: args[k] for k in ("lbx", "ubx", "lbg", "ubg")}
+    x0 = initial_x(compiled, None, args)
+    projected = interior_point(ev, x0, bounds)
+    plain = interior_point(ev, x0, bounds, InteriorOptions(projection=0))
+    assert projected.converged and plain.converged
+    assert projected.iterations < 0.75 * plain.iterations
+    assert projected.f == pytest.approx(plain.f, rel=1e-7)
+    (far,) = random_starts(compiled, 1, 0, args=args)
+    assert _projected(ev, far, bounds, 10)[0] is None
+    a, b = interior_point(ev, far, bounds), interior_point(ev, far, bounds,
+                                                           InteriorOptions(projection=0))
+    assert a.iterations == b.iterations and np.array_equal(a.x, b.x)
 
 
 @pytest.fixture(scope="module")

@@ -93,7 +93,7 @@ def test_finishing_iterations_extend_only_a_run_about_to_converge():
 
 @pytest.mark.parametrize("seed", range(5))
 def test_the_screened_qp_is_the_whole_qp(seed):
-    """``_qp`` gives DAQP first only the rows near their bounds, then adds the left-out
+    """``dense_qp`` gives DAQP first only the rows near their bounds, then adds the left-out
     rows the answer violates: the same step and multipliers as DAQP on every row. Built
     so that a left-out row must bind: the near rows hold at the unconstrained minimiser
     d*, 20 far ones do not (so the QP on the near rows alone would answer d*)."""
@@ -115,7 +115,7 @@ def test_the_screened_qp_is_the_whole_qp(seed):
     hi = np.concatenate([np.full(n, 1e3), slack])
     sense = np.zeros(n + m, dtype=np.int32)
     dual = np.zeros(n + m)
-    d, lam, _ = sqp_module._qp(H, grad, J, lo, hi, sense, dual)
+    d, lam, _ = sqp_module.dense_qp(H, grad, J, lo, hi, sense, dual)
     reference, _, flag, info = daqp.solve(H, grad, J, np.minimum(hi, 1e30),
                                           np.maximum(lo, -1e30), sense, dual_start=dual)
     assert flag >= 1 and d is not None
@@ -154,8 +154,10 @@ def test_a_second_correction_saves_the_full_step_on_a_curved_constraint(
     f, grad, g, J = ev.first_order(x)
     H = _convex_on_active_face(ev.lagrangian_hessian(x, dual[2:]), J, dual, 2, 1e-8)
     sense = np.array([0, 0, 5], dtype=np.int32)  # the row is an equality
-    d, new_dual, _ = sqp_module._qp(H, grad, J, np.concatenate([b["lbx"] - x, b["lbg"] - g]),
-                                    np.concatenate([b["ubx"] - x, b["ubg"] - g]), sense, dual)
+    d, new_dual, _ = sqp_module.dense_qp(H, grad, J,
+                                         np.concatenate([b["lbx"] - x, b["lbg"] - g]),
+                                         np.concatenate([b["ubx"] - x, b["ubg"] - g]), sense,
+                                         dual)
     penalty = 1.1 * float(np.abs(new_dual).max())
     monkeypatch.setattr(sqp_module, "MAX_CORRECTIONS", corrections)
     step = sqp_module._line_search(ev, x, d, f, float(grad @ d), penalty, b, H, grad, J, g,

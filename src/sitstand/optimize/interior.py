@@ -39,6 +39,10 @@ The method is IPOPT's, simplified (Wächter & Biegler, *Math. Program.* 106, 200
 - converged when the scaled KKT error (IPOPT's, with its s_d and s_c) is below
   ``tol``.
 
+A start that violates rows is first moved onto them by a few Gauss–Newton projections
+(:func:`_projected`: the shortest step to the rows' linearisation, a dense QP), where
+they admit one: from an infeasible start the slacks' fraction-to-the-boundary rule
+otherwise cuts the first barrier problem's steps short (``InteriorOptions.projection``).
 From a start far from feasible (the random starts of a multistart) its steps can
 shrink to nothing: the fraction-to-the-boundary rule cuts each to the slacks' 1e-3
 while the rows stay violated by ~1e4. After ``stall`` very short steps in a row or
@@ -100,6 +104,19 @@ class InteriorOptions:
             and goes to IPOPT after 0.14 s. The spring rise's one random start that
             crawled reaches the others' optimum (6 165.68). A run that converges
             never restores.
+        projection: a start that violates rows is first moved onto them by at most
+            this many Gauss–Newton projections (:func:`_projected`; 0: from the start
+            as it is). From an infeasible start the slacks' fraction-to-the-boundary
+            rule cut the first barrier problem's steps to 0.002–0.3 of the Newton
+            step: from the aided-spring's default start (589 rows violated, by up to
+            1 816) 54 of its 87 iterations were at the first μ, each barrier problem
+            after it 7–9. Measured (December 25) from the default and 5 seeded starts
+            of the aided-spring and aided presets' relaxed and full problems, and from
+            the relaxed optimum of 6 subjects' full problems (mass ±20 %, stature
+            ±7 %): where the projection reached the rows (3–6 steps, 5–7 ms) the
+            barrier method took 33–60 iterations against 51–99, the same optimum (to
+            4e-8; once 9.6e-7 lower); from the random starts far from feasible the
+            first linearisation has no feasible step, and nothing changes.
     """
 
     tol: float = 1e-8
@@ -113,6 +130,7 @@ class InteriorOptions:
     crawl_step: float = 0.05
     retries: int = 3
     restoration: int = 60
+    projection: int = 10
 
 
 @dataclass
@@ -260,7 +278,13 @@ def _interior_point(
 ) -> InteriorOutcome:
     """The barrier method from x0 and, where it stalls or crawls, once more from x0
     made feasible (``InteriorOptions.restoration``)."""
-    out = _barrier_method(ev, x0, bounds, options)
+    start, projections = np.asarray(x0, dtype=float), 0
+    if options.projection:
+        projected, projections = _projected(ev, start, bounds, options.projection)
+        if projected is not None:
+            start = projected
+    out = _barrier_method(ev, start, bounds, options)
+    out.iterations += projections
     if out.converged or not options.restoration or not out.message.endswith("(short steps)"):
         return out
     restored, steps = _restored(ev, np.asarray(x0, dtype=float), bounds, options.restoration)
@@ -272,6 +296,62 @@ def _interior_point(
     again.message = f"{again.message} (after restoring feasibility: {out.message}, then " \
                     f"{steps} steps)"
     return again
+
+
+def _projected(ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray],
+               max_steps: int) -> tuple[np.ndarray | None, int]:
+    """x0 moved onto the rows by Gauss–Newton projections: each step the shortest d
+    (‖d‖₂) that keeps x + d within x's bounds and the rows' linearisation
+    ``lbg ≤ g + J d ≤ ubg`` (a dense QP: :func:`sitstand.optimize.sqp.dense_qp`),
+    halved until the rows' ℓ1 violation falls; until every row holds to 1e-6 (in its
+    own units) or ``max_steps``. Quadratic near the rows, where the Levenberg–Marquardt
+    restoration (:func:`_restored`) converges linearly (28–60 of its steps against 3–6).
+
+    Returns (the last point, steps), or (None, steps) if no step was taken: the start
+    already holds the rows, or its linearisation admits no step (a start far from
+    feasible), or no shorter step lowered the violation.
+    """
+    from sitstand.optimize.sqp import dense_qp  # DAQP, loaded only where a start needs it
+
+    lbx, ubx = np.asarray(bounds["lbx"], dtype=float), np.asarray(bounds["ubx"], dtype=float)
+    lbg, ubg = np.asarray(bounds["lbg"], dtype=float), np.asarray(bounds["ubg"], dtype=float)
+    x = np.clip(x0, lbx, ubx)
+    n, m = len(x), len(lbg)
+    sense, dual, shortest = np.zeros(n + m, dtype=np.int32), np.zeros(n + m), np.eye(n)
+
+    def violation(g: np.ndarray) -> np.ndarray:
+        return np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0)
+
+    moved = False
+    for step in range(max_steps):
+        try:
+            _, _, g, J = ev.first_order(x)
+        except RuntimeError:
+            break
+        v = violation(g)
+        if v.max(initial=0.0) <= 1e-6:
+            break
+        d, _, _ = dense_qp(shortest, np.zeros(n), J, np.concatenate([lbx - x, lbg - g]),
+                           np.concatenate([ubx - x, ubg - g]), sense, dual)
+        if d is None:  # the linearisation admits no step
+            return (x if moved else None), step
+        before, alpha = float(v.sum()), 1.0
+        while alpha > 1e-4:
+            trial = np.clip(x + alpha * d, lbx, ubx)
+            try:
+                _, g_t = ev.f_g(trial)
+                lower = bool(np.all(np.isfinite(g_t)) and violation(g_t).sum() < before)
+            except RuntimeError:  # an evaluation error (a loop that does not close)
+                lower = False
+            if lower:
+                x, moved = trial, True
+                break
+            alpha *= 0.5
+        else:
+            return (x if moved else None), step + 1
+    else:
+        step = max_steps
+    return (x if moved else None), step
 
 
 def _restored(ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray],

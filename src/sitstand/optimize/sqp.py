@@ -47,7 +47,7 @@ _INFINITY = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense flag of an equality row
 _LEAST_CURVATURE = 1e-6  # of max |Hᵢᵢ|: the Schur complement's floor (_convex_on_active_face)
 MAX_CORRECTIONS = 4  # second-order corrections of a rejected full step (_line_search)
-_SCREEN = 1e-3  # a QP's first rows: those within this step of a bound (_qp)
+_SCREEN = 1e-3  # a QP's first rows: those within this step of a bound (dense_qp)
 
 
 class _Buffered:
@@ -310,8 +310,8 @@ def _convexified(H: np.ndarray, floor: float) -> np.ndarray:
     return (vectors * np.maximum(np.abs(values), lowest)) @ vectors.T
 
 
-def _qp(H: np.ndarray, grad: np.ndarray, J: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-        sense: np.ndarray, dual: np.ndarray) -> tuple[np.ndarray | None, np.ndarray, int]:
+def dense_qp(H: np.ndarray, grad: np.ndarray, J: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+             sense: np.ndarray, dual: np.ndarray) -> tuple[np.ndarray | None, np.ndarray, int]:
     """DAQP on min ½dᵀHd + gradᵀd, lo ≤ [I; J] d ≤ hi; (d, multipliers, iterations).
 
     On the rows that can bind only: DAQP's set-up is linear in the rows (0.44 ms for the
@@ -405,7 +405,7 @@ def sqp(
                                        options.hessian_floor)
         lo = np.concatenate([b["lbx"] - x, b["lbg"] - g])
         hi = np.concatenate([b["ubx"] - x, b["ubg"] - g])
-        d, new_dual, k = _qp(H, grad, J, lo, hi, sense, dual)
+        d, new_dual, k = dense_qp(H, grad, J, lo, hi, sense, dual)
         qp_iterations += k
         if d is None:
             return SQPOutcome(False, "QP failed", x, dual[:n], dual[n:], f, g, iteration,
@@ -482,7 +482,7 @@ def _line_search(
         shift = g_step - J @ step
         lo = np.concatenate([b["lbx"] - x, b["lbg"] - shift])
         hi = np.concatenate([b["ubx"] - x, b["ubg"] - shift])
-        corrected, _, _ = _qp(H, grad, J, lo, hi, sense, dual)
+        corrected, _, _ = dense_qp(H, grad, J, lo, hi, sense, dual)
         if corrected is None:
             break
         value, new_violation, g_step = at(x + corrected)
