@@ -379,3 +379,25 @@ def test_the_interior_point_equals_ipopt_on_20_subjects_with_the_pushing_device(
     same, answered = (sum(column) for column in zip(*outcomes))
     assert same >= 24  # 25 of 25 measured: one to spare, as rounding moves IPOPT's path
     assert answered >= 24
+
+
+def test_an_answer_left_violated_between_samples_is_solved_again_by_ipopt():
+    """The spring device fixed at k = 800 N/m, a subject of 57.8 kg and 1.74 m (one of 20
+    seeded subjects, where the fast path's verdict differed from IPOPT's): the interior
+    point's full problem from the relaxed optimum ends with a row violated between the
+    samples (13 337.57); IPOPT from the same start solves it (12 799.30). That is the
+    answer, and the fast path's own ending is kept in ``extra``."""
+    spring = load_scenario("aided-spring")
+    sc = replace(spring, device=replace(spring.device, ground_x_range_m=None,
+                                        stiffness_N_m=800.0))
+    sc = sc.with_subject(replace(sc.subject, mass_kg=57.78790508802338,
+                                 height_m=1.7388932106483317))
+    predictor = prepare(sc)
+    numbers = _numbers(sc)
+    (relaxed,) = predictor.relaxed._solve_all(sc, numbers, 1, 1, [])
+    answer = predictor.compiled.solve(initial=_motion(relaxed), method="interior", **numbers)
+    assert answer.extra["fast_path"].startswith("violated_between_samples")
+    assert answer.success and answer.extra["method"] == "ipopt"
+    reference = predictor.compiled.solve(initial=_motion(relaxed), **numbers)
+    assert reference.success
+    assert answer.objective == pytest.approx(reference.objective, rel=1e-9)

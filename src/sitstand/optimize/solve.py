@@ -233,7 +233,10 @@ def solve(
         seed: recorded in the result (multistart).
         method: ``"ipopt"``; ``"interior"``: the dense interior point of
             :mod:`sitstand.optimize.interior` first, and IPOPT from the same start where
-            it does not converge (cold solves: a multistart's starts; with
+            it does not converge or, with ``refine``, its answer is not solved (the
+            back-off walk left a row violated between the samples; ``extra["fast_path"]``
+            then says how the interior point's ended) (cold solves: a multistart's
+            starts; with
             ``warm_start``, the SQP first and then IPOPT warm-started); or ``"sqp"``: the
             dense active-set SQP of
             :mod:`sitstand.optimize.sqp` (from ``initial``'s multipliers when
@@ -365,6 +368,19 @@ def solve(
                      solve_time, t_start, iterations, refinements, seed, objective)
     result.extra["method"] = answered_by
     result.walk = walk
+    if refine and method == "interior" and answered_by == "interior" and not result.success:
+        # The fast path never decides a failure: an interior-point answer that the
+        # back-off walk left violated between the samples is solved again by IPOPT from
+        # the same start (measured: a subject at k = 800 N/m, 13 337.57 and violated
+        # there by the interior point's path, solved by IPOPT's at 12 799.30). Not
+        # without the walk (``refine=False``), where such an answer is what was asked.
+        reference = solve(compiled, parameters, initial, boundary, duration,
+                          refine=refine, max_refinements=max_refinements, seed=seed,
+                          abandon_after=abandon_after)
+        reference.solve_time_s += result.solve_time_s
+        reference.total_time_s = time.perf_counter() - t_start
+        reference.extra["fast_path"] = result.message
+        return reference
     return result
 
 
