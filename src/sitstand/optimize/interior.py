@@ -116,7 +116,10 @@ class InteriorOptions:
             ±7 %): where the projection reached the rows (3–6 steps, 5–7 ms) the
             barrier method took 33–60 iterations against 51–99, the same optimum (to
             4e-8; once 9.6e-7 lower); from the random starts far from feasible the
-            first linearisation has no feasible step, and nothing changes.
+            first linearisation has no feasible step, and nothing changes. With the
+            device fixed (k = 800 N/m) the nearest point on the rows can lie in another
+            basin: of 27 subjects' full problems from the relaxed optimum, 4 ended
+            lower and 4 higher (±3 %; docs/speed.md, "A projected start").
     """
 
     tol: float = 1e-8

@@ -542,7 +542,8 @@ class CompiledProblem:
 
         Kept for the next call at the same (x, P), so that the solver's re-check of a
         solution (:mod:`sitstand.optimize.solve`) and the prediction's audit of it
-        evaluate the model there once (0.6–0.7 ms of the 1 991 times, unaided). The
+        evaluate the model there once (an evaluation of the 1 991 times: 0.6 ms for the
+        unaided rise, which has no rows to re-check, 2.4 ms for the aided-spring's). The
         arrays are read-only, as they are shared by both.
         """
         x, P = np.asarray(x, dtype=float), np.asarray(P, dtype=float)
