@@ -110,7 +110,7 @@ def test_the_projection_reaches_the_rows_in_few_steps_within_the_bounds():
 def test_a_start_projected_onto_the_rows_converges_sooner_at_the_same_optimum():
     """The aided-spring's full problem from its default start (589 rows violated): the
     barrier method from the projected start takes about half the iterations, the
-    projections' included (41 against 87 when measured), to the same optimum; where the
+    projections' included (46 against 87 when measured), to the same optimum; where the
     start's linearisation admits no step (a random start) nothing changes, bit for bit."""
     compiled = prepare(load_scenario("aided-spring")).compiled
     args = compiled.arguments()

@@ -114,7 +114,7 @@ class InteriorOptions:
             of the aided-spring and aided presets' relaxed and full problems, and from
             the relaxed optimum of 6 subjects' full problems (mass ±20 %, stature
             ±7 %): where the projection reached the rows (3–6 steps, 5–7 ms) the
-            barrier method took 33–60 iterations against 51–99, the same optimum (to
+            barrier method took 33–62 iterations against 51–99, the same optimum (to
             4e-8; once 9.6e-7 lower); from the random starts far from feasible the
             first linearisation has no feasible step, and nothing changes. With the
             device fixed (k = 800 N/m) the nearest point on the rows can lie in another
@@ -325,8 +325,8 @@ def _projected(ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray],
     def violation(g: np.ndarray) -> np.ndarray:
         return np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0)
 
-    moved = False
-    for step in range(max_steps):
+    moved, steps = False, 0
+    while steps < max_steps:
         try:
             _, _, g, J = ev.first_order(x)
         except RuntimeError:
@@ -337,24 +337,30 @@ def _projected(ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray],
         d, _, _ = dense_qp(shortest, np.zeros(n), J, np.concatenate([lbx - x, lbg - g]),
                            np.concatenate([ubx - x, ubg - g]), sense, dual)
         if d is None:  # the linearisation admits no step
-            return (x if moved else None), step
-        before, alpha = float(v.sum()), 1.0
-        while alpha > 1e-4:
-            trial = np.clip(x + alpha * d, lbx, ubx)
-            try:
-                _, g_t = ev.f_g(trial)
-                lower = bool(np.all(np.isfinite(g_t)) and violation(g_t).sum() < before)
-            except RuntimeError:  # an evaluation error (a loop that does not close)
-                lower = False
-            if lower:
-                x, moved = trial, True
-                break
-            alpha *= 0.5
-        else:
-            return (x if moved else None), step + 1
-    else:
-        step = max_steps
-    return (x if moved else None), step
+            break
+        steps += 1
+        trial = _lower_violation(ev, x, d, float(v.sum()), lbx, ubx, violation)
+        if trial is None:
+            break
+        x, moved = trial, True
+    return (x if moved else None), steps
+
+
+def _lower_violation(ev: Any, x: np.ndarray, d: np.ndarray, before: float,
+                     lbx: np.ndarray, ubx: np.ndarray, violation: Any) -> np.ndarray | None:
+    """x + α d (within x's bounds) for the first α of 1, ½, ¼, … (down to 1e-4) whose
+    rows' ℓ1 violation is below ``before``; None if there is none."""
+    alpha = 1.0
+    while alpha > 1e-4:
+        trial = np.clip(x + alpha * d, lbx, ubx)
+        try:
+            _, g_t = ev.f_g(trial)
+            if np.all(np.isfinite(g_t)) and violation(g_t).sum() < before:
+                return trial
+        except RuntimeError:  # an evaluation error (a loop that does not close)
+            pass
+        alpha *= 0.5
+    return None
 
 
 def _restored(ev: Any, x0: np.ndarray, bounds: dict[str, np.ndarray],

@@ -537,8 +537,8 @@ class CompiledProblem:
                 "L": L.T, "G": rows, "E": E.T, "T": T, "C": C}
 
     def dense_evaluation(self, x: np.ndarray, P: np.ndarray) -> dict[str, Any]:
-        """:meth:`evaluate` on the dense re-check's grid: ``dense_factor·(N − 1) + 1``
-        uniform times (the audit's, :func:`sitstand.scenarios.validity.dense_times`).
+        """:meth:`evaluate` on the dense re-check's grid (:meth:`Problem.dense_times
+        <sitstand.optimize.problem.Problem.dense_times>`, the audit's too).
 
         Kept for the next call at the same (x, P), so that the solver's re-check of a
         solution (:mod:`sitstand.optimize.solve`) and the prediction's audit of it
@@ -549,8 +549,7 @@ class CompiledProblem:
         x, P = np.asarray(x, dtype=float), np.asarray(P, dtype=float)
         key = (x.tobytes(), P.tobytes())
         if self._dense is None or self._dense[0] != key:
-            pr = self.problem
-            out = self.evaluate(x, P, np.linspace(0.0, 1.0, pr.dense_factor * (pr.samples - 1) + 1))
+            out = self.evaluate(x, P, self.problem.dense_times())
             for value in [*out.values(), *out["signals"].values()]:
                 if isinstance(value, np.ndarray):
                     value.flags.writeable = False

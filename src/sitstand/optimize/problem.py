@@ -205,6 +205,12 @@ class Problem:
     def design_constraints(self) -> tuple[DesignConstraint, ...]:
         return tuple(c for c in flatten(self.constraints) if isinstance(c, DesignConstraint))
 
+    def dense_times(self) -> np.ndarray:
+        """The dense re-check's normalised times in [0, 1]: ``dense_factor·(samples − 1)
+        + 1`` uniform ones (the audit's too: :func:`sitstand.scenarios.validity.
+        dense_times`)."""
+        return np.linspace(0.0, 1.0, self.dense_factor * (self.samples - 1) + 1)
+
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower (n,), upper (n,)), ±inf where not given."""
         n = self.n

@@ -434,7 +434,7 @@ def _in_ipopts_shape(out: Any, status: str, inf_pr: float,
 def _dense_check(compiled: Any, x: np.ndarray, args: dict[str, Any]) -> dict[str, Any]:
     """Largest violation of signal constraints and joint ranges on a dense uniform grid."""
     pr = compiled.problem
-    s = np.linspace(0.0, 1.0, pr.dense_factor * (pr.samples - 1) + 1)  # dense_evaluation's
+    s = pr.dense_times()  # dense_evaluation's
     r = compiled.n_per_sample
     per = compiled.rows.kind == RowKind.SIGNAL
     n_rows = int(per.sum())
