@@ -211,6 +211,24 @@ def test_sqp_that_does_not_converge_falls_back_to_ipopt(spring_rise, monkeypatch
     assert result.return_status == "Solve_Succeeded"
 
 
+def test_a_warm_sqp_answer_left_violated_is_solved_again_cold(spring_rise):
+    """The fast path never decides a failure: with the back-off's walk cut to no step
+    (``max_refinements=0``), the warm SQP's answer dips between the samples, so it is
+    not solved; the answer is then the cold solve's from the previous motion (the
+    reference of a re-solve), with the SQP's own ending kept in ``extra``."""
+    sc, full, nominal = spring_rise
+    numbers = _numbers(sc.with_subject(replace(sc.subject, mass_kg=sc.subject.mass_kg * 1.05)))
+    fast = full.solve(initial=nominal, warm_start=True, method="sqp", refine=False, **numbers)
+    assert fast.extra["method"] == "sqp" and fast.violation_dense > full.problem.tolerance
+    answer = full.solve(initial=nominal, warm_start=True, method="sqp", max_refinements=0,
+                        **numbers)
+    assert answer.extra["fast_path"].startswith("violated_between_samples")
+    assert answer.extra["method"] == "ipopt"
+    cold = full.solve(initial=nominal, max_refinements=0, **numbers)
+    assert answer.objective == pytest.approx(cold.objective, rel=1e-12)
+    assert answer.status == cold.status
+
+
 def test_the_convexification_changes_nothing_on_the_active_face():
     """``_convex_on_active_face``: positive definite, the same reduced Hessian, the same
     step on the active face; and nothing changed where H needs nothing. The two active

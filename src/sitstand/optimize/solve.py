@@ -240,9 +240,10 @@ def solve(
             ``warm_start``, the SQP first and then IPOPT warm-started); or ``"sqp"``: the
             dense active-set SQP of
             :mod:`sitstand.optimize.sqp` (from ``initial``'s multipliers when
-            ``warm_start``), and if it does not converge IPOPT: cold from ``initial``'s
-            motion when ``warm_start`` (the reference a re-solve is held to), else from
-            the same start. The result's ``extra["method"]`` says which answered the
+            ``warm_start``), and if it does not converge or, with ``refine``, its answer
+            is not solved, IPOPT: cold from ``initial``'s motion by the ``cold`` method
+            when ``warm_start`` (the reference a re-solve is held to), else from the
+            same start. The result's ``extra["method"]`` says which answered the
             first solve. For re-solves next to a known optimum
             (:meth:`~sitstand.scenarios.predict.Predictor.resolve`). The back-off's
             re-solves try the SQP with any method.
@@ -368,15 +369,18 @@ def solve(
                      solve_time, t_start, iterations, refinements, seed, objective)
     result.extra["method"] = answered_by
     result.walk = walk
-    if refine and method == "interior" and answered_by == "interior" and not result.success:
-        # The fast path never decides a failure: an interior-point answer that the
-        # back-off walk left violated between the samples is solved again by IPOPT from
-        # the same start (measured: a subject at k = 800 N/m, 13 337.57 and violated
-        # there by the interior point's path, solved by IPOPT's at 12 799.30). Not
-        # without the walk (``refine=False``), where such an answer is what was asked.
+    if refine and answered_by == method != "ipopt" and not result.success:
+        # The fast path never decides a failure: an answer of the fast method that the
+        # back-off walk left violated between the samples is solved again by its
+        # fallback, as one that did not converge is (measured: a subject at k = 800 N/m,
+        # 13 337.57 and violated there by the interior point's path, solved by IPOPT's
+        # at 12 799.30; no warm SQP re-solve of 40 seeded changes of the six-bar presets
+        # ended so, the guard is for the one that does). Not without the walk
+        # (``refine=False``), where such an answer is what was asked.
+        by_cold = method == "sqp" and warm  # the re-solve's reference: cold, from its motion
         reference = solve(compiled, parameters, initial, boundary, duration,
                           refine=refine, max_refinements=max_refinements, seed=seed,
-                          abandon_after=abandon_after)
+                          method=cold if by_cold else "ipopt", abandon_after=abandon_after)
         reference.solve_time_s += result.solve_time_s
         reference.total_time_s = time.perf_counter() - t_start
         reference.extra["fast_path"] = result.message

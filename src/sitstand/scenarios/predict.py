@@ -183,14 +183,15 @@ class Predictor:
         one when its rows were verified inactive there), by the dense active-set SQP
         (:mod:`sitstand.optimize.sqp`, which carries the active set over), then the
         back-off's walk with the cold solve's rule (:mod:`sitstand.optimize.solve`). If
-        the SQP does not converge, the problem's method (:func:`solve_method`: IPOPT, or
-        the dense interior point with IPOPT behind it) solves from ``previous``'s motion,
-        cold: the reference a re-solve is held to (the optimum a new solve from that
-        motion reaches). ``best.extra["method"]`` says which answered. The answer is audited
-        and reported exactly as by :meth:`predict` (trajectory, summary, validity); if
-        the relaxed problem's answer fails the audit, the full problem is solved once,
-        from it. No multistart: a re-solve follows ``previous``'s local optimum (the
-        co-design has several); :meth:`predict` explores, ``resolve`` tracks.
+        the SQP does not converge, or the walk leaves its answer not solved, the
+        problem's method (:func:`solve_method`: IPOPT, or the dense interior point with
+        IPOPT behind it) solves from ``previous``'s motion, cold: the reference a
+        re-solve is held to (the optimum a new solve from that motion reaches).
+        ``best.extra["method"]`` says which answered. The answer is audited and reported
+        exactly as by :meth:`predict` (trajectory, summary, validity); if the relaxed
+        problem's answer fails the audit, the full problem is solved once, from it. No
+        multistart: a re-solve follows ``previous``'s local optimum (the co-design has
+        several); :meth:`predict` explores, ``resolve`` tracks.
 
         Args:
             scenario: of this build's structure (else InputError, as :meth:`predict`).
