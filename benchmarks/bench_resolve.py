@@ -65,7 +65,7 @@ def _measure(sc):
                                        **_numbers(changed))
         same += int(_equal(p.best.objective, alike.objective))
         best += int(_equal(p.best.objective, c.best.objective))
-    return (statistics.median(warm), statistics.median(cold),
+    return (statistics.median(warm), max(warm), statistics.median(cold),
             statistics.median(iterations), same, best, len(warm), by_sqp)
 
 
@@ -80,9 +80,10 @@ def run() -> list[tuple[str, float, str]]:
                                             stiffness_N_m=800.0))
     for name, sc, target in (("unaided", load_scenario("unaided"), 1.5),
                              ("aided-spring (k, ground fixed)", spring, 10.0)):
-        warm, cold, its, same, best, n, by_sqp = _measure(sc)
+        warm, slowest, cold, its, same, best, n, by_sqp = _measure(sc)
         rows += [
             (f"{name}: resolve, median of {n} changes (whole call)", warm * 1e3, "ms"),
+            (f"{name}: resolve, the slowest of the {n}", slowest * 1e3, "ms"),
             (f"{name}: (baseline) predict starts=1, same changes", cold * 1e3, "ms"),
             (f"{name}: resolve / predict", warm / cold, "×"),
             (f"{name}: resolve iterations (SQP or IPOPT), median", its, ""),

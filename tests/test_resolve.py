@@ -115,13 +115,13 @@ def test_fast_path_equals_ipopt_on_20_random_subjects(solver):
     """Twenty seeded small changes of the subject (mass ±5 %, stature ±3 %, either sex's
     table kept) around the spring device's default rise, each re-solved from it.
 
-    Most re-solves are the SQP's (18 of 20 from each rise when this was written), and
-    most end at the cold solve's optimum to 1e-6: 14 of 20 from IPOPT's rise, 17 from
-    the interior point's. Not all: this problem has local optima next to each other,
-    and a continuation from the previous optimum (the SQP) and a new solve from its
-    motion can settle in different ones. Measured: from IPOPT's rise, the SQP's answer
-    lower by 0.38–1.04 % in five cases and higher by 2.0e-5 in one; from the interior
-    point's, lower by 0.38 and 0.77 % and higher by 5.9e-6. (With the span Hessian
+    Every re-solve is the SQP's since it may take 20 iterations (18 and 17 of 20 with
+    10), and most end at the cold solve's optimum to 1e-6: 14 of 20 from IPOPT's rise,
+    19 from the interior point's (the same with 10 iterations). Not all: this problem
+    has local optima next to each other, and a continuation from the previous optimum
+    (the SQP) and a new solve from its motion can settle in different ones. Measured:
+    from IPOPT's rise, the SQP's answer lower by 0.38–1.0 % in five cases and higher by
+    2.0e-5 in one; from the interior point's, lower by 2.9e-5 in one. (With the span Hessian
     formed before in ``ul``, equal to 1e-11, the counts were 18 and 18: which optimum
     IPOPT's cold solves reach branches that finely.) Nor is the cold solve's optimum a
     fixed point of the other: started from the SQP's answer's motion, it returns to its
@@ -154,5 +154,5 @@ def test_fast_path_equals_ipopt_on_20_random_subjects(solver):
 
     outcomes = side_by_side(case, enumerate(subjects))
     same, by_sqp = (sum(column) for column in zip(*outcomes))
-    assert same >= 13  # 14 and 17 measured: one to spare, as rounding moves IPOPT's path
-    assert by_sqp >= 16
+    assert same >= 13  # 14 and 19 measured: one to spare, as rounding moves IPOPT's path
+    assert by_sqp >= 19  # 20 and 20 measured

@@ -161,11 +161,18 @@ class SQPOptions:
     """Stopping and globalisation settings (the defaults are what the tests use).
 
     Attributes:
-        max_iter: SQP iterations before giving up (the caller falls back to IPOPT). A
-            re-solve next to an optimum takes 3–7. On 20 seeded subject changes of the
-            aided-spring rise (re-solved from IPOPT's rise and from the interior
-            point's), 10 iterations answered 17 and 18; 15 answered one more each, and the
-            rest still not, so 10 (~35 ms) is where the fallback starts.
+        max_iter: SQP iterations before giving up (the caller falls back: a cold
+            solve or IPOPT, 0.2–0.3 s on the six-bar). A re-solve next to an optimum takes 3–7;
+            one that the change moves further, with the active set changing by a few
+            rows each iteration, takes up to ~18. Measured on 30 changes of the spring
+            rise at k = 800 N/m (the resolve benchmark's 10 and 20 seeded ones, each
+            from the nominal prediction): 10 iterations answered 25 (the rest fell back,
+            median 48.6 ms, p90 233 ms), 20 answered all 30 (p90 69 ms), and the same 27
+            were at the cold solve's optimum from the same motion (the other 3, the
+            same with both, 4–6e-5 below it). The designer's walk: p95 218–322 → 98–108
+            ms, 46 → 49 of 50 steps answered by the SQP. (Before the interior point's
+            projected start, whose optimum the benchmarks now start from, 10 answered 17
+            and 18 of 20 seeded subject changes and 15 one more.)
         step_tol: converged when ‖d‖∞ ≤ step_tol …
         feasibility_tol: … and every bound and row holds to this (in their own units).
         resolved_step: a line search that fails on a step below this (and feasible) is
@@ -185,13 +192,14 @@ class SQPOptions:
             (‖·‖∞). A run converging quadratically a step or two short of the stopping
             rule finishes: measured, ‖d‖∞ between 3.6e-8 and 5.0e-5 at iteration 10 in
             five aided-spring re-solves (of the benchmarks' changes), each a cold
-            solve of ~0.2 s before. A run still travelling does not: those that went on
-            for 15–20 iterations reached other optima. Of the five, two ended at
-            another optimum than the cold solve from the same motion: 0.59 % below it
-            (the best that a cold ``predict`` finds) and 8.9e-5 above it.
+            solve of ~0.2 s before. A run still travelling does not (then, with 10
+            iterations, those that went on for 15–20 reached other optima). Of the
+            five, two ended at another optimum than the cold solve from the same
+            motion: 0.59 % below it (the best that a cold ``predict`` finds) and 8.9e-5
+            above it.
     """
 
-    max_iter: int = 10
+    max_iter: int = 20
     finishing: int = 3
     finish_step: float = 1e-4
     step_tol: float = 1e-8
