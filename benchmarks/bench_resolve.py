@@ -5,7 +5,10 @@ Targets (issue 14): ≤ 10 ms median for aided-spring, ≤ 1.5 ms for unaided, t
 the changes mass ±5 %, stature ±3 %, a joint's strength ±10 %, and for the device
 stiffness ±10 % and ground point ±2 cm, each a re-solve from the nominal prediction;
 beside it, in the same run, a cold one-start ``predict`` of the same changed scenarios
-(the baseline) and the re-solves' iterations.
+(the baseline) and the re-solves' iterations. Beside the median, the median of the
+changes that move the solution (a uniform change of mass leaves the unaided optimum
+where it is, and the knee's strength binds in neither preset: those re-solves are the
+call's bookkeeping alone) and the slowest change (a fallback to the cold solve).
 
 Same optimum (issue 14: "compare like with like"): a re-solve follows the previous
 optimum, so its reference is a cold IPOPT solve of the changed scenario from the same
@@ -20,6 +23,8 @@ from __future__ import annotations
 import statistics
 import time
 from dataclasses import replace
+
+import numpy as np
 
 from sitstand.scenarios.predict import _motion, _numbers, prepare, solve_method
 from sitstand.scenarios.scenario import load_scenario
@@ -49,12 +54,13 @@ def _measure(sc):
     predictor.resolve(sc, nominal)  # the warm solver's first build is not a re-solve
     rows = nominal.summary["solver"]["feet_contact_rows"]
     problem = predictor.relaxed if rows == "relaxed" else predictor
-    warm, cold, iterations, same, best, by_sqp = [], [], [], 0, 0, 0
+    warm, cold, iterations, moved, same, best, by_sqp = [], [], [], [], 0, 0, 0
     for changed in _changes(sc):
         start = time.perf_counter()
         p = predictor.resolve(changed, nominal)
         warm.append(time.perf_counter() - start)
         iterations.append(p.best.iterations)
+        moved.append(float(np.abs(p.best.x - nominal.best.x).max()) > 1e-6)
         by_sqp += int(p.best.extra.get("method") == "sqp")
         start = time.perf_counter()
         c = predictor.predict(changed, starts=1, processes=1)
@@ -65,8 +71,13 @@ def _measure(sc):
                                        **_numbers(changed))
         same += int(_equal(p.best.objective, alike.objective))
         best += int(_equal(p.best.objective, c.best.objective))
-    return (statistics.median(warm), max(warm), statistics.median(cold),
-            statistics.median(iterations), same, best, len(warm), by_sqp)
+    # The changes that move the solution: a uniform change of mass scales every torque
+    # by the same factor (the unaided optimum stays: no SQP iteration), and a knee
+    # strength the rise does not reach is no constraint.
+    moving = [w for w, m in zip(warm, moved) if m] or [float("nan")]
+    return (statistics.median(warm), statistics.median(moving), len(moving), max(warm),
+            statistics.median(cold), statistics.median(iterations), same, best, len(warm),
+            by_sqp)
 
 
 def _equal(a: float, b: float) -> bool:
@@ -80,9 +91,11 @@ def run() -> list[tuple[str, float, str]]:
                                             stiffness_N_m=800.0))
     for name, sc, target in (("unaided", load_scenario("unaided"), 1.5),
                              ("aided-spring (k, ground fixed)", spring, 10.0)):
-        warm, slowest, cold, its, same, best, n, by_sqp = _measure(sc)
+        warm, moving, n_moving, slowest, cold, its, same, best, n, by_sqp = _measure(sc)
         rows += [
             (f"{name}: resolve, median of {n} changes (whole call)", warm * 1e3, "ms"),
+            (f"{name}: resolve, median of the {n_moving} that move the solution",
+             moving * 1e3, "ms"),
             (f"{name}: resolve, the slowest of the {n}", slowest * 1e3, "ms"),
             (f"{name}: (baseline) predict starts=1, same changes", cold * 1e3, "ms"),
             (f"{name}: resolve / predict", warm / cold, "×"),
