@@ -241,10 +241,10 @@ def solve(
             dense active-set SQP of
             :mod:`sitstand.optimize.sqp` (from ``initial``'s multipliers when
             ``warm_start``), and if it does not converge or, with ``refine``, its answer
-            is not solved, IPOPT: cold from ``initial``'s motion by the ``cold`` method
-            when ``warm_start`` (the reference a re-solve is held to), else from the
-            same start. The result's ``extra["method"]`` says which answered the
-            first solve. For re-solves next to a known optimum
+            is not solved, its fallback: when ``warm_start`` a cold solve from
+            ``initial``'s motion by the ``cold`` method (the reference a re-solve is
+            held to), else IPOPT from the same start. The result's ``extra["method"]``
+            says which answered the first solve. For re-solves next to a known optimum
             (:meth:`~sitstand.scenarios.predict.Predictor.resolve`). The back-off's
             re-solves try the SQP with any method.
         cold: the method of the SQP's fallback (``"ipopt"`` or ``"interior"``), the
