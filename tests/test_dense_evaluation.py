@@ -59,3 +59,29 @@ def test_a_re_solve_evaluates_no_point_twice_on_the_dense_grid(aided, monkeypatc
     answer = predictor.resolve(changed, prediction)
     assert answer.summary["valid"] and answer.summary["validity"]  # audited
     assert calls and len(calls) == len(set(calls)), "a point evaluated twice on the grid"
+
+
+def test_the_reported_grid_is_compiled_and_gives_the_interpreted_numbers(aided):
+    """The reported trajectory's 201 samples (``Problem.report_samples``) have a compiled
+    evaluation, built with the samples' and the dense grid's; it gives the numbers of
+    CasADi's virtual machine bit for bit (the same operations in the same order)."""
+    from sitstand.scenarios.predict import DENSE_SAMPLES
+
+    sc, predictor, prediction = aided
+    compiled = predictor.compiled
+    assert compiled.problem.report_samples == DENSE_SAMPLES
+    probe = compiled._probe(DENSE_SAMPLES)
+    assert probe is not compiled.probe and not probe.is_a("MXFunction")  # compiled C
+    P = compiled.arguments(**_numbers(sc))["p"]
+    x = np.asarray(prediction.best.x, dtype=float)
+    s = np.linspace(0.0, 1.0, DENSE_SAMPLES)
+    got = compiled.evaluate(x, P, s)
+    compiled._probes[DENSE_SAMPLES] = nlp._mapped_probe(compiled.probe, DENSE_SAMPLES)
+    try:
+        interpreted = compiled.evaluate(x, P, s)
+    finally:
+        compiled._probes[DENSE_SAMPLES] = probe
+    for key in ("q", "qd", "L", "G", "E"):
+        assert np.array_equal(got[key], interpreted[key]), key
+    for name, value in interpreted["signals"].items():
+        assert np.array_equal(got["signals"][name], value), name

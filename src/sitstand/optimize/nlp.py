@@ -1075,7 +1075,8 @@ def _derivatives(
                                    np.asarray(model.weights, dtype=float), model.imposed)
     asm = assembly(local, spline, free_T, n_y)
     per_sample = map_samples(local, asm)
-    counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1)))
+    counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1,
+                                 *([problem.report_samples] if problem.report_samples else []))))
     probes: dict[int, ca.Function] = {}
     awaited: tuple[Path, ...] = ()
     if jit:  # the loops over the samples as C (cached on disk); the glue stays MX

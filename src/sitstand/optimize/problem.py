@@ -159,6 +159,12 @@ class Problem:
             (one C compilation serves both, :mod:`sitstand.optimize.jit`); only the
             constraint Jacobian is the imposed rows' own. They bind nothing: not in g,
             not in the dense re-check.
+        report_samples: a further count of uniform samples (both ends included) that
+            :meth:`~sitstand.optimize.nlp.CompiledProblem.evaluate` is asked for on every
+            solution (a prediction's reported trajectory), whose evaluation is compiled
+            with the samples' and the dense grid's; any other count is evaluated by
+            CasADi's virtual machine (the six-bar's 201 samples: 0.63 ms against 0.16 ms
+            compiled). None: no other.
     """
 
     signals: ca.Function
@@ -179,6 +185,7 @@ class Problem:
     tolerance: float = 1e-6
     constraint_stride: int = 1
     left_out: Sequence[str] = ()
+    report_samples: int | None = None
 
     @property
     def n(self) -> int:

@@ -540,6 +540,7 @@ def _problem(scenario: Scenario, model: ScenarioModel) -> Problem:
         fixed_parameters=model.fixed,
         names=HUMAN_JOINTS,
         constraint_stride=scenario.constraint_stride,
+        report_samples=DENSE_SAMPLES,  # every prediction's trajectory: compiled
     )
 
 
