@@ -87,3 +87,22 @@ def test_a_worker_keeps_at_most_max_kept_rises_a_build(monkeypatch):
     assert solver.find(_design(_request()).scenario) is None  # the oldest went first
     _, _, info = solver.solve(_design(_request(mass_factor=1.02)))
     assert info["method"] == "kept"
+
+
+def test_the_answer_is_encoded_from_its_arrays_as_from_its_lists():
+    """``prediction_bytes`` (orjson writing the NumPy arrays) is the document of
+    ``prediction_json`` (the arrays made lists first), byte for byte: a NaN in a series
+    written as null, a strided array as its values."""
+    import numpy as np
+    import orjson
+
+    from sitstand.designer.results import prediction_bytes, prediction_json
+
+    prediction, twin, info = Solver().solve(_design(BASE))
+    prediction.trajectory["cop_x_m"][5] = np.nan  # a sample where the feet do not press
+    prediction.trajectory["strided"] = np.arange(10.0)[::2]
+    got = prediction_bytes(prediction, twin, "min-effort", info)
+    assert got == orjson.dumps(prediction_json(prediction, twin, "min-effort", info))
+    document = orjson.loads(got)
+    assert document["trajectory"]["cop_x_m"][5] is None
+    assert document["trajectory"]["strided"] == [0.0, 2.0, 4.0, 6.0, 8.0]

@@ -32,6 +32,33 @@ def prediction_json(prediction: Prediction, twin: Prediction | None, goal: str |
     :func:`figure_json`), ``unaided`` (the twin's status, summary and torques, when the
     device is on), ``verdict`` (lines of words), ``solve`` (``info``: method, times).
     """
+    result: dict[str, Any] = plain(_answer(prediction, twin, goal, info))
+    return result
+
+
+def prediction_bytes(prediction: Prediction, twin: Prediction | None, goal: str | None,
+                     info: dict[str, Any]) -> bytes:
+    """:func:`prediction_json` encoded as JSON (what the worker sends), the same document:
+    orjson writes the NumPy arrays itself (NaN and ±inf as null, as :func:`plain`), so
+    that they are not made into lists of Python floats first (an aided-spring answer
+    with its unaided twin: 7.5 → 2.6 ms with the encoding, a test compares the two)."""
+    import orjson
+
+    return orjson.dumps(_answer(prediction, twin, goal, info),
+                        option=orjson.OPT_SERIALIZE_NUMPY, default=_encodable)
+
+
+def _encodable(value: Any) -> Any:
+    """What orjson does not write itself: a strided NumPy array as a contiguous copy, the
+    rest as :func:`sitstand.report.run.json_ready` makes it."""
+    if isinstance(value, np.ndarray):
+        return np.ascontiguousarray(value)
+    return json_ready(value)
+
+
+def _answer(prediction: Prediction, twin: Prediction | None, goal: str | None,
+            info: dict[str, Any]) -> dict[str, Any]:
+    """:func:`prediction_json`'s content, its arrays as they are."""
     from sitstand.body.strength import torque_bounds
 
     traj = prediction.trajectory
@@ -58,8 +85,7 @@ def prediction_json(prediction: Prediction, twin: Prediction | None, goal: str |
             "summary": twin.summary,
             "trajectory": {k: twin.trajectory[k] for k in UNAIDED_KEYS if k in twin.trajectory},
         }
-    result: dict[str, Any] = plain(out)
-    return result
+    return out
 
 
 def plain(value: Any) -> Any:

@@ -162,11 +162,11 @@ class Solver:
         return prediction, twin, info
 
     def handle(self, kind: str, design: Any) -> Any:
-        if kind == "solve":
-            from sitstand.designer.results import prediction_json
+        if kind == "solve":  # encoded here, so that the server never does
+            from sitstand.designer.results import prediction_bytes
 
             prediction, twin, info = self.solve(design)
-            return prediction_json(prediction, twin, design.goal, info)
+            return prediction_bytes(prediction, twin, design.goal, info)
         if kind == "zip":
             prediction = self.find(design.scenario)  # the rise on the page, as it is
             if prediction is None:
@@ -198,8 +198,6 @@ def serve(conn: Connection) -> None:
     result or one-line error)`` out; ``None`` stops it."""
     import signal
 
-    import orjson
-
     from sitstand.errors import InputError
 
     # Ctrl-C in the terminal reaches the whole process group: the server stops the
@@ -215,12 +213,7 @@ def serve(conn: Connection) -> None:
             return
         job_id, _session, kind, design = message  # the session pins a page to a worker
         try:
-            result = solver.handle(kind, design)
-            if isinstance(result, dict):  # encoded here, so that the server never does
-                # orjson: 0.6 ms for an aided-spring answer (~280 kB), json 5-13 ms; it
-                # writes no NaN (None already stands for them, see results.plain)
-                result = orjson.dumps(result)
-            reply = (job_id, True, result)
+            reply = (job_id, True, solver.handle(kind, design))  # bytes: JSON or a zip
         except InputError as exc:  # a scenario the build refuses: the user's to fix
             reply = (job_id, False, f"input: {exc}")
         except Exception as exc:  # noqa: BLE001 - reported to the page, the worker goes on
