@@ -295,6 +295,7 @@ class CompiledProblem:
     _default_arguments: dict[str, Any] | None = field(default=None, repr=False)
     _watched: tuple[Any, AbandonWatch] | None = field(default=None, repr=False)
     _dense: tuple[tuple[bytes, bytes], dict[str, Any]] | None = field(default=None, repr=False)
+    _buffers: dict[int, tuple[Any, Any, Any]] = field(default_factory=dict, repr=False)
 
     def upgradable(self) -> bool:
         """True once every optimised library this build waited for exists: a new
@@ -520,7 +521,7 @@ class CompiledProblem:
         inputs = [np.ascontiguousarray(a) for a in (Q, Qd, Qdd, Qddd, s * T)]
         inputs += [np.ascontiguousarray(P[: self.n_p], dtype=float), y]
         outputs = [np.empty((len(s), probe.size1_out(i))) for i in range(probe.n_out())]
-        buffer, run = probe.buffer()
+        buffer, run = self._buffer(probe, len(s))
         for i, a in enumerate(inputs):
             buffer.set_arg(i, a.data)
         for i, a in enumerate(outputs):
@@ -586,6 +587,17 @@ class CompiledProblem:
         if count not in self._probes:
             self._probes[count] = _mapped_probe(self.probe, count)
         return self._probes[count]
+
+    def _buffer(self, probe: ca.Function, count: int) -> tuple[Any, Any]:
+        """``probe.buffer()``, made once per probe: its work vector for the dense grid is
+        4.9 MB on the six-bar, and allocating it afresh for each evaluation took 0.3–0.7
+        ms (the memory's first touch). Each call sets its own arguments and results (one
+        caller at a time, as everywhere in this class)."""
+        kept = self._buffers.get(count)
+        if kept is None or kept[0] is not probe:
+            kept = (probe, *probe.buffer())
+            self._buffers[count] = kept
+        return kept[1], kept[2]
 
     def watched_solver(self) -> tuple[Any, AbandonWatch]:
         """The same NLP and IPOPT options, with an iteration callback that may abandon a
