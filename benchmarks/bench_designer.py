@@ -9,7 +9,7 @@ the same machine (httpx, keep-alive), as the targets are stated:
   the worker's warm re-solve (and the unaided twin's, for the aided scenario), the
   answer's JSON, until its last byte is received. Targets (issue 16): median ≤ 50 ms,
   p95 ≤ 100 ms for aided-spring. Decoding the answer is the client's work and is timed
-  apart (its own row): the standard library's ``json.loads`` here takes 11–13 ms for an
+  apart (its own row): the standard library's ``json.loads`` here takes 4–13 ms for an
   aided-spring answer (~260 kB), where the page's ``JSON.parse`` takes 0.5–0.7 ms
   (headless Chromium, median of 30, measured December 25).
   Two sequences: a slider moved up and back around the default (the same ten designs

@@ -41,7 +41,7 @@ def prediction_bytes(prediction: Prediction, twin: Prediction | None, goal: str 
     """:func:`prediction_json` encoded as JSON (what the worker sends), the same document:
     orjson writes the NumPy arrays itself (NaN and ±inf as null, as :func:`plain`), so
     that they are not made into lists of Python floats first (an aided-spring answer
-    with its unaided twin: 7.5 → 2.6 ms with the encoding, a test compares the two)."""
+    with its unaided twin, encoding included: 5.3 → 0.9 ms; the same bytes, a test)."""
     import orjson
 
     return orjson.dumps(_answer(prediction, twin, goal, info),
