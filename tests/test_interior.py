@@ -81,30 +81,23 @@ def test_interior_point_that_cannot_progress_says_so():
         interior_point(ev, np.zeros(3), {**bounds, "lbg": np.array([1.0, -1.0])})
 
 
-def test_the_restoration_makes_a_far_start_feasible_within_the_bounds():
-    """On the disc: from (6, −8) (the disc's row at 100 against ≤ 1, the difference row
-    at 14 against ≤ 3) to a point where both rows hold, x ≥ 0 and z fixed kept; from a
-    feasible start nothing moves (None, no step)."""
+@pytest.mark.parametrize("move, start, allowed, most", [
+    (_restored, [6.0, -8.0, 0.25], 60, 60),  # the disc's row at 100 (≤ 1), the other at 14 (≤ 3)
+    (_projected, [1.5, -0.5, 0.25], 10, 6),  # the disc's row at 2.5 (≤ 1)
+], ids=["restoration", "projection"])
+def test_an_infeasible_start_is_moved_onto_the_rows_within_the_bounds(move, start, allowed,
+                                                                       most):
+    """On the disc: the Levenberg–Marquardt restoration (from far, in up to 60 steps) and
+    the Gauss–Newton projection (from nearer, quadratic: in a few) reach a point where
+    both rows hold, x ≥ 0 and z fixed kept; from a feasible start nothing moves (None,
+    no step)."""
     ev, bounds, _ = _disc()
-    x, steps = _restored(ev, np.array([6.0, -8.0, 0.25]), bounds, 60)
-    assert x is not None and 0 < steps <= 60
+    x, steps = move(ev, np.array(start), bounds, allowed)
+    assert x is not None and 0 < steps <= most
     _, g = ev.f_g(x)
     assert np.all(g <= bounds["ubg"] + 1e-6) and np.all(g >= bounds["lbg"] - 1e-6)
     assert x[0] >= 0.0 and x[2] == 0.25
-    assert _restored(ev, np.array([0.1, 0.2, 0.25]), bounds, 60) == (None, 0)
-
-
-def test_the_projection_reaches_the_rows_in_few_steps_within_the_bounds():
-    """On the disc from (1.5, −0.5) (the disc's row at 2.5 against ≤ 1): Gauss–Newton
-    projections reach the rows in a few steps, x ≥ 0 and z fixed kept; from a feasible
-    start nothing moves."""
-    ev, bounds, _ = _disc()
-    x, steps = _projected(ev, np.array([1.5, -0.5, 0.25]), bounds, 10)
-    assert x is not None and 0 < steps <= 6
-    _, g = ev.f_g(x)
-    assert np.all(g <= bounds["ubg"] + 1e-6) and np.all(g >= bounds["lbg"] - 1e-6)
-    assert x[0] >= 0.0 and x[2] == 0.25
-    assert _projected(ev, np.array([0.1, 0.2, 0.25]), bounds, 10) == (None, 0)
+    assert move(ev, np.array([0.1, 0.2, 0.25]), bounds, allowed) == (None, 0)
 
 
 def test_a_start_projected_onto_the_rows_converges_sooner_at_the_same_optimum():

@@ -1087,7 +1087,7 @@ def _derivatives(
                                    np.asarray(model.weights, dtype=float), model.imposed)
     asm = assembly(local, spline, free_T, n_y)
     per_sample = map_samples(local, asm)
-    counts = list(dict.fromkeys((N, problem.dense_factor * (problem.samples - 1) + 1,
+    counts = list(dict.fromkeys((N, problem.dense_samples,
                                  *([problem.report_samples] if problem.report_samples else []))))
     probes: dict[int, ca.Function] = {}
     awaited: tuple[Path, ...] = ()

@@ -212,11 +212,15 @@ class Problem:
     def design_constraints(self) -> tuple[DesignConstraint, ...]:
         return tuple(c for c in flatten(self.constraints) if isinstance(c, DesignConstraint))
 
+    @property
+    def dense_samples(self) -> int:
+        """How many times the dense re-check has: ``dense_factor·(samples − 1) + 1``."""
+        return self.dense_factor * (self.samples - 1) + 1
+
     def dense_times(self) -> np.ndarray:
-        """The dense re-check's normalised times in [0, 1]: ``dense_factor·(samples − 1)
-        + 1`` uniform ones (the audit's too: :func:`sitstand.scenarios.validity.
-        dense_times`)."""
-        return np.linspace(0.0, 1.0, self.dense_factor * (self.samples - 1) + 1)
+        """The dense re-check's normalised times in [0, 1], :attr:`dense_samples` uniform
+        ones (the audit's too: :func:`sitstand.scenarios.validity.dense_times`)."""
+        return np.linspace(0.0, 1.0, self.dense_samples)
 
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower (n,), upper (n,)), ±inf where not given."""

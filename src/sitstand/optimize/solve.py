@@ -369,7 +369,7 @@ def solve(
                      solve_time, t_start, iterations, refinements, seed, objective)
     result.extra["method"] = answered_by
     result.walk = walk
-    if refine and answered_by == method != "ipopt" and not result.success:
+    if refine and method != "ipopt" and answered_by == method and not result.success:
         # The fast path never decides a failure: an answer of the fast method that the
         # back-off walk left violated between the samples is solved again by its
         # fallback, as one that did not converge is (measured: a subject at k = 800 N/m,
