@@ -10,8 +10,8 @@ from random_chains import chains, random_chain, state, symbols
 
 from sitstand.dynamics.lagrange import lagrangian_terms
 from sitstand.dynamics.newton_euler import PointForce, rnea
-from sitstand.mechanism.chain import Chain, Joint, JointType, Link, symbolic_copy
-from sitstand.mechanism.kinematics import end_point, forward_kinematics
+from sitstand.mechanism.chain import Chain, EndFrame, Joint, JointType, Link, symbolic_copy
+from sitstand.mechanism.kinematics import end_point, forward_kinematics, frame_origins
 
 SETTINGS = settings(max_examples=25, deadline=None)
 
@@ -202,3 +202,16 @@ def test_compiled_inverse_dynamics_all_variants_agree() -> None:
     assert np.allclose(single[0][0], baked[0][3])
     swapped = parametric.with_chain(other)(Q, QD, QDD)[0]
     assert np.allclose(swapped, InverseDynamics.build(other, jit=False)(Q, QD, QDD)[0], atol=1e-10)
+
+
+@SETTINGS
+@given(chains, st.floats(-np.pi, np.pi), st.floats(-0.5, 0.5))
+def test_numeric_frame_origins_equal_the_casadi_kinematics(chain: Chain, angle: float,
+                                                           offset: float) -> None:
+    # revolute and prismatic joints, twisted axes, and an end frame with all four numbers
+    twisted = Chain(chain.name, chain.joints, end=EndFrame(angle, 0.2, offset, -angle))
+    for c in (chain, twisted, Chain(chain.name, chain.joints)):
+        q, *_ = state(hash(chain.name) % 1000, c.n)
+        expected = np.array([np.array(f.p).ravel() for f in forward_kinematics(c, q)])
+        assert frame_origins(c, q).shape == expected.shape
+        assert np.allclose(frame_origins(c, q), expected, atol=1e-12, rtol=0)

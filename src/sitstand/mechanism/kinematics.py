@@ -3,6 +3,8 @@
 Every function takes the chain and a joint-variable vector ``q`` (CasADi SX/MX of shape
 (n, 1), or a NumPy array of shape (n,)) and returns CasADi expressions; compile them
 with ``casadi.Function`` (or use :mod:`sitstand.dynamics.compiled`) to get numbers.
+:func:`frame_origins` is the one NumPy exception: the frames' origins of one numeric
+pose, for the checks of a scenario before anything is built.
 Velocities and accelerations of points follow from their Jacobians (eq 2.1):
 ``ṗ = J q̇`` and ``p̈ = J q̈ + J̇ q̇``.
 """
@@ -14,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from sitstand.mechanism.chain import Chain, EndFrame, Joint
 
@@ -89,6 +92,39 @@ def forward_kinematics(chain: Chain, q: Any) -> list[Frame]:
         Re, pe = end_transform(chain.end)
         frames.append(Frame(R @ Re, p + R @ pe))
     return frames
+
+
+def frame_origins(chain: Chain, q: Any) -> np.ndarray:
+    """The origins of :func:`forward_kinematics`' frames at one numeric pose, in NumPy.
+
+    The same products (Craig eq 3.6), without CasADi: the scenario checks evaluate a
+    pose or two on every designer request and every case of a sweep, where CasADi's
+    ``DM`` arithmetic took ~0.5 ms a pose against ~20 µs here
+    (``tests/test_kinematics.py`` holds the two to each other).
+
+    Args:
+        chain: a chain with numeric DH parameters.
+        q: (n,) joint variables, rad or m.
+
+    Returns:
+        (n, 3), or (n + 1, 3) with the end frame: frame i's origin in the ground frame, m.
+    """
+    q = np.asarray(q, dtype=float).ravel()
+    R, p = np.eye(3), np.zeros(3)
+    rows = []
+    joints: list[tuple[Any, float, float, float, float]] = [
+        (j.alpha, j.a, j.d, j.theta + q[i] if j.is_revolute else j.theta,
+         0.0 if j.is_revolute else q[i]) for i, j in enumerate(chain.joints)]
+    if chain.end is not None:
+        e = chain.end
+        joints.append((e.alpha, e.a, e.d, e.theta, 0.0))
+    for alpha, a, d, theta, extra in joints:
+        alpha, theta, d = float(alpha), float(theta), float(d) + extra
+        ca_, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+        p = p + R @ np.array([float(a), -sa * d, ca_ * d])
+        R = R @ np.array([[ct, -st, 0.0], [ca_ * st, ca_ * ct, -sa], [sa * st, sa * ct, ca_]])
+        rows.append(p)
+    return np.array(rows)
 
 
 def end_point(chain: Chain, q: Any) -> Any:

@@ -422,6 +422,15 @@ class BSplineTrajectory:
         return self.derivative(t, 0)
 
 
+@lru_cache(maxsize=64)
+def _parametrisation(n: int, segments: int,
+                     conditions: tuple[tuple[str, int], ...]) -> SplineParametrisation:
+    """One parametrisation per structure, for :func:`hull_advice`, which only reads it:
+    it runs on every scenario parsed (a designer request, each case of a sweep), and
+    making the parametrisation was 0.3–0.4 ms of it."""
+    return SplineParametrisation(ClampedCubicBSpline(segments), n, conditions)
+
+
 def hull_advice(
     boundary: BoundaryConditions,
     segments: int,
@@ -447,7 +456,7 @@ def hull_advice(
     """
     lo, hi = np.asarray(lower, float), np.asarray(upper, float)
     n = lo.size
-    spline = SplineParametrisation.create(n, segments, boundary)
+    spline = _parametrisation(n, segments, tuple(boundary.values(n)))
     dep = spline.dependent_indices()
     Z, W = spline.elimination()
     if not len(dep) or np.any(Z[dep] != 0):
