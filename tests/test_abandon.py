@@ -163,10 +163,12 @@ def test_a_prediction_counts_its_abandoned_starts_and_answers_from_the_others(mo
 
 def test_the_hands_on_a_support_draw_closer_starts_with_the_default_design():
     """Their seeded starts: half the spread, the default start's hand-off and forces
-    (``seeded_draw``); every other problem's draws are as before."""
+    (``seeded_draw``); the pushing device's: half the spread, its design drawn; every
+    other problem's draws are uniform."""
     assert seeded_draw(load_preset("armrests")) == {"spread": 0.5, "random_design": False}
     assert seeded_draw(load_preset("grab-bar")) == {"spread": 0.5, "random_design": False}
-    for name in ("unaided", "aided", "aided-spring", "helper", "knee-assist"):
+    assert seeded_draw(load_preset("aided")) == {"spread": 0.5, "random_design": True}
+    for name in ("unaided", "aided-spring", "helper", "knee-assist"):
         assert seeded_draw(load_preset(name)) == {"spread": 1.0, "random_design": True}
 
 

@@ -370,6 +370,8 @@ def abandon_after(sc: Scenario) -> int | None:
 
 HANDS_ON_SPREAD = 0.5
 """The seeded starts' ``spread`` on the hands on a support (see :func:`seeded_draw`)."""
+PUSHING_DEVICE_SPREAD = 0.5
+"""The seeded starts' ``spread`` with the pushing device (see :func:`seeded_draw`)."""
 
 
 def seeded_draw(sc: Scenario) -> dict[str, Any]:
@@ -377,8 +379,9 @@ def seeded_draw(sc: Scenario) -> dict[str, Any]:
     of :func:`~sitstand.optimize.multistart.random_starts`.
 
     Everywhere motions uniform in the joint ranges and design values uniform in their
-    bounds (the co-design's values are what the device's starts explore), but on the
-    hands on a support: motions at half that spread about the straight line, with the
+    bounds (the co-design's values are what the device's starts explore), but with the
+    pushing device (motions at half that spread about the straight line: below) and on
+    the hands on a support: motions at half that spread about the straight line, with the
     default start's hand-off time and hand forces. There the uniform draws put the hands
     out of the arms' reach for much of the rise: measured on the armrests' and the grab
     bar's relaxed problems, 4 subjects each (the preset's and mass ±20 %, stature ±7 %),
@@ -393,9 +396,22 @@ def seeded_draw(sc: Scenario) -> dict[str, Any]:
     Either half alone did less: half the spread with random hand forces (the grab bar's
     preset) solved 5 of 8, best 10 537.22; the default hand forces with the full spread
     (the armrests' preset) 4 of 8, best 7 041.99, in 14.9 s.
+
+    And on the pushing device (``device.force = "push"``): motions at half the spread,
+    the design values uniform as everywhere. Its push is the inverse dynamics' answer,
+    so a uniform draw asks it for forces that violate its rows by 8e3–6e5, and the
+    interior point first restores each such start (``InteriorOptions.restoration``)
+    and then took 130–430 iterations. Measured December 25 (8 starts, 2 processes), the
+    aided preset and 5 subjects around it (mass ±20 %, stature ±6 %) with seed 0, and
+    the preset with seeds 1–3: every best optimum the same (to 1.7e-7), 4.2–6.5 → 1.5–2.0 s
+    on the subjects and 3.7–5.0 → 1.6–2.9 s on the seeds, 7–8 → 8 of 8 starts solved.
+    The spring's starts (the aided-spring preset and 5 subjects) gained nothing (1.3–2.0
+    against 1.4–1.8 s), at the same optima, so they keep the uniform draws.
     """
     if sc.assist is not None and sc.assist.kind in HANDS_ON_SUPPORT:
         return {"spread": HANDS_ON_SPREAD, "random_design": False}
+    if sc.device is not None and sc.device.force == "push":
+        return {"spread": PUSHING_DEVICE_SPREAD, "random_design": True}
     return {"spread": 1.0, "random_design": True}
 
 
