@@ -1,8 +1,8 @@
 """Solver worker processes, and the server's side of them: latest wins, never a backlog.
 
 **In a worker** (:func:`serve`, a spawned process: no build or solve runs in the
-server's process, which uses CasADi only for the checks of a design's scenario, the
-device's reach among them, and never imports OpenSim) a :class:`Solver` keeps
+server's process, whose checks of a design's scenario, the device's reach among them,
+are NumPy arithmetic, and which never imports OpenSim) a :class:`Solver` keeps
 
 * the built problems, by structure (:func:`sitstand.scenarios.model.structure_key`), the
   ``MAX_BUILDS`` used last: a slider that only moves a parameter (mass, stature, a

@@ -405,8 +405,8 @@ def seeded_draw(sc: Scenario) -> dict[str, Any]:
     aided preset and 5 subjects around it (mass ±20 %, stature ±6 %) with seed 0, and
     the preset with seeds 1–3: every best optimum the same (to 1.7e-7), 4.2–6.5 → 1.5–2.0 s
     on the subjects and 3.7–5.0 → 1.6–2.9 s on the seeds, 7–8 → 8 of 8 starts solved.
-    The spring's starts (the aided-spring preset and 5 subjects) gained nothing (1.3–2.0
-    against 1.4–1.8 s), at the same optima, so they keep the uniform draws.
+    The spring's starts (the aided-spring preset and 5 subjects) gained nothing (1.4–1.8 s
+    against 1.3–2.0 s uniform), at the same optima, so they keep the uniform draws.
     """
     if sc.assist is not None and sc.assist.kind in HANDS_ON_SUPPORT:
         return {"spread": HANDS_ON_SPREAD, "random_design": False}
