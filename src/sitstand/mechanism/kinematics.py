@@ -99,8 +99,8 @@ def frame_origins(chain: Chain, q: Any) -> np.ndarray:
 
     The same products (Craig eq 3.6), without CasADi: the scenario checks evaluate a
     pose or two on every designer request and every case of a sweep, where CasADi's
-    ``DM`` arithmetic took ~0.5 ms a pose against ~20 µs here
-    (``tests/test_kinematics.py`` holds the two to each other).
+    ``DM`` arithmetic took 1.2 ms a pose of the three-link human against 40 µs here
+    (``tests/test_dynamics.py`` holds the two to each other).
 
     Args:
         chain: a chain with numeric DH parameters.
@@ -110,21 +110,18 @@ def frame_origins(chain: Chain, q: Any) -> np.ndarray:
         (n, 3), or (n + 1, 3) with the end frame: frame i's origin in the ground frame, m.
     """
     q = np.asarray(q, dtype=float).ravel()
-    R, p = np.eye(3), np.zeros(3)
-    rows = []
-    joints: list[tuple[Any, float, float, float, float]] = [
-        (j.alpha, j.a, j.d, j.theta + q[i] if j.is_revolute else j.theta,
-         0.0 if j.is_revolute else q[i]) for i, j in enumerate(chain.joints)]
+    rows = [(j.alpha, j.a, j.d + (0.0 if j.is_revolute else q[i]),
+             j.theta + (q[i] if j.is_revolute else 0.0)) for i, j in enumerate(chain.joints)]
     if chain.end is not None:
-        e = chain.end
-        joints.append((e.alpha, e.a, e.d, e.theta, 0.0))
-    for alpha, a, d, theta, extra in joints:
-        alpha, theta, d = float(alpha), float(theta), float(d) + extra
+        rows.append((chain.end.alpha, chain.end.a, chain.end.d, chain.end.theta))
+    R, p = np.eye(3), np.zeros(3)
+    origins = []
+    for alpha, a, d, theta in ((float(v) for v in row) for row in rows):
         ca_, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
-        p = p + R @ np.array([float(a), -sa * d, ca_ * d])
+        p = p + R @ np.array([a, -sa * d, ca_ * d])
         R = R @ np.array([[ct, -st, 0.0], [ca_ * st, ca_ * ct, -sa], [sa * st, sa * ct, ca_]])
-        rows.append(p)
-    return np.array(rows)
+        origins.append(p)
+    return np.array(origins)
 
 
 def end_point(chain: Chain, q: Any) -> Any:
