@@ -8,7 +8,11 @@ cluster (core-seconds per case: workers × compute time / cases) is set against 
 in-process time of the *same* cases (every k-th case of the sweep, with the sweep's
 representative, solved one by one in this process after the sweep), so the cost of
 distribution shows as a ratio; "same case, inside a worker / in-process" is the median
-over those cases of the journal's solve time against this process's.
+over those cases of the journal's solve time against this process's. The journal's case
+times add up to the cluster's core time within 2–3 % (measured December 25): what the
+ratio adds is each worker's first case (its imports and builds, ~1.3 s a worker on the
+aided-spring sweep) and the two cores' contention; "the first cases left out" gives the
+steady state.
 
 Targets (issue 8): unaided ≥ 20 cases/s on 2 cores (aim 40), aided ≥ 4 cases/s,
 1,000 unaided cases in under a minute. Issue 14: unaided 8 starts ≥ 40 cases/s,
@@ -80,6 +84,21 @@ def _sweep(spec, cases: int, workers: int):
     return report, rows, statistics.median(r["seconds"] for r in rows.values())
 
 
+def _after_first(rows: dict) -> tuple[float, float]:
+    """(mean seconds of a case inside a worker, each worker's first case left out; the
+    first cases' seconds in all). A worker's first case (the first of its rows in the
+    journal, which is written as cases finish) imports the solver's modules and builds
+    the problem: the cost of starting a worker, not of a case."""
+    first: dict[str, float] = {}
+    rest = []
+    for row in rows.values():
+        if row["worker"] in first:
+            rest.append(row["seconds"])
+        else:
+            first[row["worker"]] = row["seconds"]
+    return statistics.mean(rest), sum(first.values())
+
+
 def run() -> list[tuple[str, float, str]]:
     workers = min(2, default_workers())
     rows: list[tuple[str, float, str]] = [("workers (LocalCluster processes)", workers, "")]
@@ -92,6 +111,7 @@ def run() -> list[tuple[str, float, str]]:
         r, journal, in_worker = _sweep(spec, cases, workers)
         single, same = _single(spec, journal, count=5 if scenario != "unaided" else 20)
         per_case = workers * r.compute_s / cases
+        steady, starting = _after_first(journal)
         tag = f"{scenario}, {starts} start{'s' if starts > 1 else ''}"
         rows += [
             (f"{tag}: {cases} cases, total wall (incl. cluster start)", r.elapsed_s, "s"),
@@ -102,6 +122,9 @@ def run() -> list[tuple[str, float, str]]:
             (f"{tag}: median case inside a worker (solve only)", in_worker * 1e3, "ms"),
             (f"{tag}: per-case cost / in-process (target <= 1.2)", per_case / single, "x"),
             (f"{tag}: same case, inside a worker / in-process (median)", same, "x"),
+            (f"{tag}: the workers' first cases (imports, build), in all", starting, "s"),
+            (f"{tag}: per-case cost / in-process, the first cases left out", steady / single,
+             "x"),
         ]
         if scenario == "unaided" and starts == 1:
             rows.append(
