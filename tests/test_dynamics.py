@@ -11,7 +11,7 @@ from random_chains import chains, random_chain, state, symbols
 from sitstand.dynamics.lagrange import lagrangian_terms
 from sitstand.dynamics.newton_euler import PointForce, rnea
 from sitstand.mechanism.chain import Chain, EndFrame, Joint, JointType, Link, symbolic_copy
-from sitstand.mechanism.kinematics import end_point, forward_kinematics, frame_origins
+from sitstand.mechanism.kinematics import end_point, forward_kinematics, numeric_frames
 
 SETTINGS = settings(max_examples=25, deadline=None)
 
@@ -206,12 +206,15 @@ def test_compiled_inverse_dynamics_all_variants_agree() -> None:
 
 @SETTINGS
 @given(chains, st.floats(-np.pi, np.pi), st.floats(-0.5, 0.5))
-def test_numeric_frame_origins_equal_the_casadi_kinematics(chain: Chain, angle: float,
-                                                           offset: float) -> None:
+def test_numeric_frames_equal_the_casadi_kinematics(chain: Chain, angle: float,
+                                                    offset: float) -> None:
     # revolute and prismatic joints, twisted axes, and an end frame with all four numbers
     twisted = Chain(chain.name, chain.joints, end=EndFrame(angle, 0.2, offset, -angle))
     for c in (chain, twisted, Chain(chain.name, chain.joints)):
         q, *_ = state(hash(chain.name) % 1000, c.n)
-        expected = np.array([np.array(f.p).ravel() for f in forward_kinematics(c, q)])
-        assert frame_origins(c, q).shape == expected.shape
-        assert np.allclose(frame_origins(c, q), expected, atol=1e-12, rtol=0)
+        expected = forward_kinematics(c, q)
+        got = numeric_frames(c, q)
+        assert len(got) == len(expected)
+        for f, e in zip(got, expected):
+            assert np.allclose(f.p, np.array(e.p).ravel(), atol=1e-12, rtol=0)
+            assert np.allclose(f.R, np.array(e.R), atol=1e-12, rtol=0)

@@ -75,6 +75,7 @@ import numpy as np
 from sitstand.dynamics.ground import Feet
 from sitstand.errors import InputError
 from sitstand.mechanism.chain import Chain, Joint, JointType, Link, validate
+from sitstand.mechanism.kinematics import numeric_frames
 
 OSIM_VERSION = "40000"
 """The document version written (OpenSim 4.0 layout; read by every 4.x)."""
@@ -138,7 +139,8 @@ def device_closure(
     """
     chain = six_bar_chain(human, device)
     q = np.concatenate([np.asarray(q_human, dtype=float), [0.0, 0.0]])
-    R, p = _numeric_frames(chain, q)[3]
+    frame = numeric_frames(chain, q)[3]
+    R, p = frame.R, frame.p
     w = R.T @ (np.asarray(device.ground_point, dtype=float) - p)
     # Rot_z(theta4) maps frame 4's y axis to (-sin, cos, 0); it must point along w.
     return math.atan2(-w[0], w[1]), float(math.hypot(w[0], w[1]))
@@ -489,23 +491,6 @@ def _xyz_angles_aligning_x(u: np.ndarray) -> np.ndarray:
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     R = np.eye(3) + s * K + (1 - c) * K @ K
     return _xyz_angles(R)
-
-
-def _numeric_frames(chain: Chain, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Ground poses (R, p) of frames 1..n at numeric q (NumPy; no CasADi needed)."""
-    R, p = np.eye(3), np.zeros(3)
-    out = []
-    for joint, qi in zip(chain.joints, q):
-        alpha, a = float(joint.alpha), float(joint.a)
-        d, theta = float(joint.d), float(joint.theta)
-        if joint.type is JointType.REVOLUTE:
-            theta += qi
-        else:
-            d += qi
-        p = p + R @ np.array([a, -math.sin(alpha) * d, math.cos(alpha) * d])
-        R = R @ _rot_x(alpha) @ _rot_z(theta)
-        out.append((R, p))
-    return out
 
 
 __all__ = [

@@ -3,8 +3,8 @@
 Every function takes the chain and a joint-variable vector ``q`` (CasADi SX/MX of shape
 (n, 1), or a NumPy array of shape (n,)) and returns CasADi expressions; compile them
 with ``casadi.Function`` (or use :mod:`sitstand.dynamics.compiled`) to get numbers.
-:func:`frame_origins` is the one NumPy exception: the frames' origins of one numeric
-pose, for the checks of a scenario before anything is built.
+:func:`numeric_frames` is the one NumPy exception: the frames of one numeric pose, for
+the checks of a scenario before anything is built and the OpenSim export.
 Velocities and accelerations of points follow from their Jacobians (eq 2.1):
 ``ṗ = J q̇`` and ``p̈ = J q̈ + J̇ q̇``.
 """
@@ -26,8 +26,8 @@ class Frame:
     """A frame's pose in the ground frame: ``x_ground = R · x_local + p``.
 
     Attributes:
-        R: rotation, CasADi (3, 3).
-        p: origin, CasADi (3, 1), m.
+        R: rotation, CasADi (3, 3) (NumPy (3, 3) from :func:`numeric_frames`).
+        p: origin, CasADi (3, 1), m (NumPy (3,) from :func:`numeric_frames`).
     """
 
     R: Any
@@ -94,20 +94,19 @@ def forward_kinematics(chain: Chain, q: Any) -> list[Frame]:
     return frames
 
 
-def frame_origins(chain: Chain, q: Any) -> np.ndarray:
-    """The origins of :func:`forward_kinematics`' frames at one numeric pose, in NumPy.
+def numeric_frames(chain: Chain, q: Any) -> list[Frame]:
+    """:func:`forward_kinematics` at one numeric pose, in NumPy: the same frames, their
+    ``R`` (3, 3) and ``p`` (3,) NumPy arrays.
 
     The same products (Craig eq 3.6), without CasADi: the scenario checks evaluate a
     pose or two on every designer request and every case of a sweep, where CasADi's
-    ``DM`` arithmetic took 1.2 ms a pose of the three-link human against 40 µs here
-    (``tests/test_dynamics.py`` holds the two to each other).
+    ``DM`` arithmetic took 1.2 ms a pose of the three-link human against 40 µs here;
+    the OpenSim export places its joints with it (``tests/test_dynamics.py`` holds the
+    two to each other).
 
     Args:
         chain: a chain with numeric DH parameters.
         q: (n,) joint variables, rad or m.
-
-    Returns:
-        (n, 3), or (n + 1, 3) with the end frame: frame i's origin in the ground frame, m.
     """
     q = np.asarray(q, dtype=float).ravel()
     rows = [(j.alpha, j.a, j.d + (0.0 if j.is_revolute else q[i]),
@@ -115,13 +114,13 @@ def frame_origins(chain: Chain, q: Any) -> np.ndarray:
     if chain.end is not None:
         rows.append((chain.end.alpha, chain.end.a, chain.end.d, chain.end.theta))
     R, p = np.eye(3), np.zeros(3)
-    origins = []
+    frames = []
     for alpha, a, d, theta in ((float(v) for v in row) for row in rows):
         ca_, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
         p = p + R @ np.array([a, -sa * d, ca_ * d])
         R = R @ np.array([[ct, -st, 0.0], [ca_ * st, ca_ * ct, -sa], [sa * st, sa * ct, ca_]])
-        origins.append(p)
-    return np.array(origins)
+        frames.append(Frame(R, p))
+    return frames
 
 
 def end_point(chain: Chain, q: Any) -> Any:

@@ -56,7 +56,7 @@ from sitstand.body.arms import ArmedBody, arm_strength, armed_chain, split_arms
 from sitstand.dynamics.newton_euler import PointForce, rnea
 from sitstand.errors import InputError
 from sitstand.mechanism.chain import parameter_vector, symbolic_copy
-from sitstand.mechanism.kinematics import centre_of_mass, forward_kinematics, frame_origins
+from sitstand.mechanism.kinematics import centre_of_mass, forward_kinematics, numeric_frames
 from sitstand.optimize import DesignVariable, SignalConstraint, signal_bound
 from sitstand.scenarios.scenario import Assist, Scenario
 
@@ -88,7 +88,7 @@ def support_point(scenario: Scenario, armed: ArmedBody | None = None) -> np.ndar
     armed = armed or split_arms(scenario.subject)
     chain = armed_chain(armed)
     q = np.concatenate([scenario.boundary.q_start, armed.arms.held])
-    hip = frame_origins(chain, q)[2, :2]
+    hip = numeric_frames(chain, q)[2].p[:2]
     return hip + np.asarray(assist.support_from_hip_m, dtype=float)
 
 
@@ -105,7 +105,7 @@ def check_support_reach(scenario: Scenario) -> None:
     armed = split_arms(scenario.subject)
     chain = armed_chain(armed)
     q = np.concatenate([scenario.boundary.q_start, armed.arms.held])
-    shoulder = frame_origins(chain, q)[3, :2]
+    shoulder = numeric_frames(chain, q)[3].p[:2]
     d = float(np.hypot(*(support_point(scenario, armed) - shoulder)))
     l1, l2 = armed.arms.upper_arm.length_m, armed.arms.hand_contact_m
     cos_e = (d**2 - l1**2 - l2**2) / (2 * l1 * l2)

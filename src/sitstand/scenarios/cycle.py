@@ -41,7 +41,7 @@ from sitstand.body.human import human_chain, three_link_body
 from sitstand.dynamics.constrained import cut_open_newton_euler
 from sitstand.errors import InputError
 from sitstand.mechanism.human_device import human_device_loop
-from sitstand.mechanism.kinematics import frame_origins
+from sitstand.mechanism.kinematics import numeric_frames
 from sitstand.mechanism.loop_solve import closed_form_expression
 from sitstand.scenarios.model import device_parts
 from sitstand.scenarios.predict import Prediction, Predictor, prepare, unaided_twin
@@ -322,7 +322,7 @@ def reversed_motion(prediction: Prediction) -> Prediction:
 def standing_shoulder(scenario: Scenario) -> np.ndarray:
     """The shoulder (armpit) at the rise's end pose, (x, y) m from the ankle."""
     body = three_link_body(scenario.subject)
-    return frame_origins(human_chain(body), scenario.boundary.q_end)[-1, :2]
+    return numeric_frames(human_chain(body), scenario.boundary.q_end)[-1].p[:2]
 
 
 def ground_for_lock(scenario: Scenario, lock_length_m: float, where: str) -> float:

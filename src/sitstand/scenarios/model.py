@@ -67,7 +67,7 @@ from sitstand.dynamics.newton_euler import rnea
 from sitstand.errors import InputError
 from sitstand.mechanism.chain import parameter_vector, symbolic_copy
 from sitstand.mechanism.human_device import DeviceParts, human_device_loop
-from sitstand.mechanism.kinematics import centre_of_mass, frame_origins
+from sitstand.mechanism.kinematics import centre_of_mass, numeric_frames
 from sitstand.mechanism.loop import (
     ClosedChain,
     closed_parameter_vector,
@@ -381,7 +381,7 @@ def check_reach(scenario: Scenario, body: ThreeLinkBody) -> None:
         ("q_start_deg", scenario.boundary.q_start),
         ("q_end_deg", scenario.boundary.q_end),
     ):
-        shoulder = frame_origins(chain, q)[-1, :2]
+        shoulder = numeric_frames(chain, q)[-1].p[:2]
         lengths = [float(np.hypot(x - shoulder[0], shoulder[1])) for x in grounds]
         if max(lengths) < parts.min_length_m or min(lengths) > parts.max_length_m:
             raise InputError(
