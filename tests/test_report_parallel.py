@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 
 import pytest
@@ -15,6 +16,12 @@ def test_results_come_back_in_job_order_from_other_processes() -> None:
     assert [k for k, _ in results] == list(range(5))
     assert all(pid != os.getpid() for _, pid in results)  # each ran in a child
     assert run_jobs(jobs, processes=1) == [(k, os.getpid()) for k in range(5)]  # here
+
+
+def test_a_job_runs_without_the_cyclic_collector_and_the_parent_keeps_it() -> None:
+    assert gc.isenabled()
+    assert run_jobs([gc.isenabled, gc.isenabled], processes=2) == [False, False]
+    assert gc.isenabled()
 
 
 def test_a_failing_job_raises_with_its_message_after_the_others_finish(tmp_path) -> None:

@@ -14,6 +14,7 @@ from the unaided rise's motion, two need nothing, so those two start at once).
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import traceback
@@ -26,6 +27,12 @@ Job = Callable[[], Any]
 
 
 def _child(job: Job, send: Any) -> None:
+    # No cyclic garbage collection in a job's process: its garbage goes when it exits.
+    # matplotlib's figures are cyclic garbage, and each full pass of the collector went
+    # over the parent's ~100 000 objects too: 0.1 s of a 0.3 s snapshots job, 11 % of a
+    # figure set's. The folder's seven jobs took 8.3 -> 7.2 s of CPU (medians of six,
+    # alternating), their processes at most 6 MB larger (89 -> 95 MB).
+    gc.disable()
     try:
         send.send((True, job()))
     except OSError as error:  # disk full, read-only...: the parent raises it as it is
