@@ -48,7 +48,7 @@ from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from sitstand import __version__
 from sitstand.designer.state import MAX_REQUEST_BYTES, Base, design_from_request, parse_json
-from sitstand.designer.worker import SUPERSEDED, Pool, WorkerError
+from sitstand.designer.worker import SUPERSEDED, Pool, WorkerError, settle_heap
 from sitstand.errors import InputError
 
 STATIC = Path(str(resources.files("sitstand") / "designer" / "static"))
@@ -159,6 +159,7 @@ def create_app(bases: dict[str, Base], *, token: str | None = None,
             design = design_from_request(bases[first].defaults(), bases)
             warm = pool.loop.create_task(pool.run("warm-up", "solve", design))
             warm.add_done_callback(lambda t: t.exception() if not t.cancelled() else None)
+        settle_heap()  # the server's modules, out of the collector's passes
         try:
             yield
         finally:

@@ -29,6 +29,7 @@ only sends and receives pickles: it never waits for a solve.
 from __future__ import annotations
 
 import asyncio
+import gc
 import itertools
 import multiprocessing as mp
 import tempfile
@@ -57,6 +58,19 @@ SUPERSEDED = {"superseded": True}
 
 
 # --- the worker process -----------------------------------------------------------------
+
+
+def settle_heap() -> None:
+    """Collect this process's garbage once, then leave every object it has now (the
+    modules, mostly) out of later garbage collections.
+
+    CPython's full collections traverse every tracked object: a worker's ~45 000 (all
+    but ~2 000 of them its imports, after a build and 32 kept predictions) took 40–65 ms
+    a pass, which fell in the middle of a request's solve; frozen, a pass takes 0.2 ms.
+    Called once a process has imported what its requests need (the worker, the server).
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def design_point(scenario: Any) -> np.ndarray:
@@ -204,6 +218,14 @@ def serve(conn: Connection) -> None:
     # Ctrl-C in the terminal reaches the whole process group: the server stops the
     # workers itself, after answering what it can.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # What a job needs, imported before the first request (the worker starts with the
+    # server) and then settled out of the collector's passes.
+    import sitstand.designer.results  # noqa: F401
+    import sitstand.optimize.interior  # noqa: F401
+    import sitstand.optimize.sqp  # noqa: F401
+    import sitstand.scenarios.predict  # noqa: F401
+
+    settle_heap()
     solver = Solver()
     while True:
         try:
