@@ -11,13 +11,12 @@ classes are imported on first use (module ``__getattr__``), so ``import sitstand
 neither CasADi nor matplotlib.
 """
 
-from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-try:
-    __version__ = version("sitstand")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+unknown"
+__version__ = "0.2.0.dev0"
+"""The package's version (``pyproject.toml`` reads it from here). A literal, not
+``importlib.metadata.version``: importing that module took 50-70 ms of every process's
+start (each command, each designer and sweep worker), and nothing else here needs it."""
 
 _LAZY = {
     "predict": "sitstand.api",
