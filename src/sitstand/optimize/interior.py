@@ -60,7 +60,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
+
+from sitstand.optimize.dense import cholesky, cholesky_solve, one_blas_thread
 
 _RELAX = 1e-8  # IPOPT's bound_relax_factor
 _PUSH = 1e-2  # IPOPT's bound_push and bound_frac
@@ -246,9 +247,6 @@ class _Barrier:
                            0)
 
 
-_BLAS: Any = None  # threadpoolctl's controller, made on first use (it scans the libraries)
-
-
 def interior_point(
     ev: Any,
     x0: np.ndarray,
@@ -257,9 +255,10 @@ def interior_point(
 ) -> InteriorOutcome:
     """Solve from x0; see the module docstring.
 
-    The dense algebra runs on one BLAS thread: OpenBLAS's two threads took 1.25 ms for
-    the (1800 × 48)ᵀ(1800 × 48) product on an idle machine and 14–27 ms with the other
-    core busy (a multistart's other worker), one thread 0.33–0.8 ms.
+    The dense algebra runs on one BLAS thread (:func:`~sitstand.optimize.dense.
+    one_blas_thread`): OpenBLAS's two threads took 1.25 ms for the (1800 × 48)ᵀ(1800 ×
+    48) product on an idle machine and 14–27 ms with the other core busy (a
+    multistart's other worker), one thread 0.33–0.8 ms.
 
     Args:
         ev: the problem's :class:`~sitstand.optimize.sqp.NlpEvaluators` at its parameters.
@@ -267,12 +266,7 @@ def interior_point(
         bounds: ``lbx``, ``ubx`` (n,), ``lbg``, ``ubg`` (m,). Rows with equal bounds are
             not supported (the problems here have none): ValueError.
     """
-    global _BLAS
-    if _BLAS is None:
-        from threadpoolctl import ThreadpoolController
-
-        _BLAS = ThreadpoolController()
-    with _BLAS.limit(limits=1, user_api="blas"):
+    with one_blas_thread():
         return _interior_point(ev, x0, bounds, options)
 
 
@@ -523,8 +517,7 @@ def _barrier_method(
             delta = max(least_delta, delta_last / 3.0 if delta_last > 0 else 0.0)
             while True:
                 try:
-                    factor = scipy.linalg.cho_factor(K + delta * np.eye(n), lower=True,
-                                                     check_finite=False)
+                    factor = cholesky(K + delta * np.eye(n))
                     factorizations += 1
                     break
                 except np.linalg.LinAlgError:
@@ -533,7 +526,7 @@ def _barrier_method(
                     if delta > 1e40:
                         return outcome(False, "no positive definite correction", iteration)
             delta_last = delta
-            dx = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
+            dx = cholesky_solve(factor, rhs)
             dx[fixed] = 0.0
             ds = A @ dx + residual
             dy = sigma_s * ds - q

@@ -164,10 +164,9 @@ def solve_starts(
                 or multiprocessing.current_process().daemon):
             return [_solve_one(job) for job in jobs], 1
         if needs_sqp(compiled, numbers.get("method", "ipopt")):
-            # Loaded here once, not in each worker, which would import it and SciPy's
-            # linalg again (0.2 s apiece; `sitstand compare` 0.2-0.5 s faster). Where no
-            # worker uses it, not at all: a first prediction in a new process would
-            # wait 0.2 s for it.
+            # Loaded here once, not in each worker, which would import it again (5 ms
+            # apiece since the solvers' linear algebra is NumPy's, optimize.dense; 0.2 s
+            # when it loaded SciPy's linalg). Where no worker uses it, not at all.
             import sitstand.optimize.sqp  # noqa: F401
         context = multiprocessing.get_context("fork")
         with context.Pool(used) as pool:

@@ -41,7 +41,8 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
+
+from sitstand.optimize.dense import cholesky, cholesky_solve, one_blas_thread
 
 _INFINITY = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense flag of an equality row
@@ -281,17 +282,17 @@ def _convex_on_active_face(H: np.ndarray, J: np.ndarray, dual: np.ndarray, n: in
         return _convexified(H, floor)
     A = np.vstack([np.eye(n), J])[active]
     A = A / np.maximum(np.linalg.norm(A, axis=1, keepdims=True), 1e-300)
-    _, values, vt = scipy.linalg.svd(A, lapack_driver="gesvd")
+    _, values, vt = np.linalg.svd(A)
     rank = int((values > 1e-10 * values[0]).sum())
     Y, Z = vt[:rank].T, vt[rank:].T
     HZ = H @ Z
     try:
-        factor = scipy.linalg.cho_factor(Z.T @ HZ, lower=True, check_finite=False)
+        factor = cholesky(Z.T @ HZ)
     except np.linalg.LinAlgError:
         return _convexified(H + scale * (Y @ Y.T), floor)
     HYZ = Y.T @ HZ
-    schur = Y.T @ H @ Y - HYZ @ scipy.linalg.cho_solve(factor, HYZ.T, check_finite=False)
-    s_values, s_vectors = scipy.linalg.eigh(schur, driver="evr")
+    schur = Y.T @ H @ Y - HYZ @ cholesky_solve(factor, HYZ.T)
+    s_values, s_vectors = np.linalg.eigh(schur)
     lift = np.maximum(_LEAST_CURVATURE * scale - s_values, 0.0)
     directions = Y @ s_vectors
     return H + (directions * lift) @ directions.T
@@ -307,13 +308,12 @@ def _convexified(H: np.ndarray, floor: float) -> np.ndarray:
     """
     shift = floor * max(float(np.linalg.norm(H)), 1.0)
     try:  # (LAPACK's factorisation fails on a NaN too: then the eigenvalues decide)
-        scipy.linalg.cho_factor(H - shift * np.eye(len(H)), lower=True, check_finite=False)
+        cholesky(H - shift * np.eye(len(H)))
         return H
     except np.linalg.LinAlgError:
         pass
-    # SciPy's MRRR driver: NumPy's eigh (LAPACK syevd through OpenBLAS's threads) took
-    # 24-28 ms on this 48 x 48 matrix on 2 busy cores, evr 0.5 ms.
-    values, vectors = scipy.linalg.eigh(H, driver="evr")
+    # (on one BLAS thread, :func:`sqp`: with OpenBLAS's two on busy cores 24-28 ms)
+    values, vectors = np.linalg.eigh(H)
     lowest = floor * max(float(np.abs(values).max()), 1.0)
     return (vectors * np.maximum(np.abs(values), lowest)) @ vectors.T
 
@@ -374,7 +374,16 @@ def sqp(
         x: (n,) start; lam_x (n,), lam_g (m,): start multipliers (CasADi's signs:
             positive at an active upper bound).
         bounds: ``lbx``, ``ubx`` (n,), ``lbg``, ``ubg`` (m,).
+
+    The dense algebra runs on one BLAS thread, as the interior point's
+    (:func:`~sitstand.optimize.dense.one_blas_thread`).
     """
+    with one_blas_thread():
+        return _sqp(ev, x, lam_x, lam_g, bounds, options)
+
+
+def _sqp(ev: NlpEvaluators, x: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray,
+         bounds: dict[str, np.ndarray], options: SQPOptions) -> SQPOutcome:
     b = bounds
     n = len(x)
     x = np.asarray(x, dtype=float).copy()
