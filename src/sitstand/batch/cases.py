@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.stats import qmc
 
 from sitstand.batch.spec import KEYS, SweepSpec, Vary, grid_values, resolve
 from sitstand.errors import InputError
@@ -93,6 +92,10 @@ def _combinations(spec: SweepSpec) -> list[dict[str, Any]]:
     crossed = [v for v in spec.vary if v.cross]
     assert spec.cases is not None
     if sampled:
+        # Imported here: SciPy's stats took 0.6-0.8 s to load, which every sweep worker
+        # paid (it imports this module with the worker's task) and never used.
+        from scipy.stats import qmc
+
         unit = qmc.LatinHypercube(d=len(sampled), seed=spec.seed).random(spec.cases)
     else:
         unit = np.zeros((1, 0))
