@@ -10,7 +10,7 @@ microseconds whichever wrapper calls them.
 One BLAS thread (:func:`one_blas_thread`): OpenBLAS's two threads took 14–27 ms for the
 interior point's (1800 × 48)ᵀ(1800 × 48) product with the other core busy (a
 multistart's other worker), one thread 0.33–0.8 ms; NumPy's ``eigh`` of a 48 × 48
-matrix 24–28 ms on two busy cores.
+matrix took 24–28 ms on OpenBLAS's two threads with both cores busy, 0.19 ms on one.
 """
 
 from __future__ import annotations

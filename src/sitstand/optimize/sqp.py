@@ -312,7 +312,7 @@ def _convexified(H: np.ndarray, floor: float) -> np.ndarray:
         return H
     except np.linalg.LinAlgError:
         pass
-    # (on one BLAS thread, :func:`sqp`: with OpenBLAS's two on busy cores 24-28 ms)
+    # On one BLAS thread (sqp): with OpenBLAS's two threads on busy cores, 24-28 ms.
     values, vectors = np.linalg.eigh(H)
     lowest = floor * max(float(np.abs(values).max()), 1.0)
     return (vectors * np.maximum(np.abs(values), lowest)) @ vectors.T
