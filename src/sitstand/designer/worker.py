@@ -14,8 +14,10 @@ are NumPy arithmetic, and which never imports OpenSim) a :class:`Solver` keeps
   from the kept prediction *nearest* to it (in the relative changes of the problem's
   numbers, :func:`change`): a slider moved up and back starts from where it
   was, a small change away, not from the other end, twice as far. With none kept yet, a
-  cold :meth:`Predictor.predict`. A warm re-solve that fails (the change was too large
-  to track) is followed by one cold solve, whose answer is reported either way.
+  cold :meth:`Predictor.predict`, its starts side by side in the processes the cores
+  leave each worker (``Pool.solve_processes``: one worker on two cores, two). A warm
+  re-solve that fails (the change was too large to track) is followed by one cold
+  solve, whose answer is reported either way.
 
 **In the server** a :class:`Pool` holds the workers. Each page is pinned to one worker
 (its warm starts live there) and has one *slot* per kind of job: a request arriving while
@@ -43,6 +45,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from sitstand.report.parallel import default_processes
 
 MAX_BUILDS = 6
 """Built problems a worker keeps (a build of the six-bar holds tens of MB)."""
@@ -107,6 +111,8 @@ class Solver:
     builds: OrderedDict[str, Any] = field(default_factory=OrderedDict)
     kept: dict[str, OrderedDict[str, Kept]] = field(default_factory=dict)
     """build key -> the design's scenario text -> what was kept (oldest first)."""
+    processes: int = 1
+    """Processes for a cold prediction's starts (:meth:`Predictor.predict`)."""
 
     def predictor(self, scenario: Any) -> tuple[str, Any, float]:
         """(structure key, the scenario's built problem, build time s)."""
@@ -142,12 +148,14 @@ class Solver:
                 prediction = predictor.resolve(scenario, nearest.prediction)
                 method = "warm"
                 if not prediction.success:
-                    cold = predictor.predict(scenario, processes=1, start_from=start_from)
+                    cold = predictor.predict(scenario, processes=self.processes,
+                                              start_from=start_from)
                     method = "warm, then cold"
                     if cold.success or not prediction.best.success:
                         prediction = cold
             else:
-                prediction = predictor.predict(scenario, processes=1, start_from=start_from)
+                prediction = predictor.predict(scenario, processes=self.processes,
+                                               start_from=start_from)
                 method = "cold"
             if prediction.success:
                 kept[text] = Kept(point, prediction)
@@ -208,9 +216,10 @@ def results_zip(prediction: Any) -> bytes:
         return archive.read_bytes()
 
 
-def serve(conn: Connection) -> None:
+def serve(conn: Connection, processes: int = 1) -> None:
     """A worker process's loop: ``(job id, session, kind, design)`` in, ``(job id, ok,
-    result or one-line error)`` out; ``None`` stops it."""
+    result or one-line error)`` out; ``None`` stops it. ``processes``: for a cold
+    prediction's starts."""
     import signal
 
     from sitstand.errors import InputError
@@ -226,7 +235,7 @@ def serve(conn: Connection) -> None:
     import sitstand.scenarios.predict  # noqa: F401
 
     settle_heap()
-    solver = Solver()
+    solver = Solver(processes=processes)
     while True:
         try:
             message = conn.recv()
@@ -281,7 +290,8 @@ class Worker:
 
     def start(self) -> None:
         parent, child = self.pool.context.Pipe()
-        process = self.pool.context.Process(target=serve, args=(child,),
+        process = self.pool.context.Process(target=serve,
+                                            args=(child, self.pool.solve_processes),
                                             name=f"sitstand-designer-{self.index}")
         process.start()
         child.close()
@@ -395,6 +405,9 @@ class Pool:
         self.context = mp.get_context("spawn")  # never fork a process with threads
         self.loop = loop or asyncio.get_running_loop()
         self.workers = [Worker(self, i) for i in range(max(1, workers))]
+        self.solve_processes = max(1, default_processes() // len(self.workers))
+        """Processes each worker's cold predictions use: the cores shared among the
+        workers (the warm re-solves, one process each, are most of a session)."""
         self.pages: OrderedDict[str, int] = OrderedDict()
         self.ids = itertools.count(1)
         self.closed = False
