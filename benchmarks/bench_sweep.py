@@ -10,7 +10,7 @@ representative, solved one by one in this process after the sweep), so the cost 
 distribution shows as a ratio; "same case, inside a worker / in-process" is the median
 over those cases of the journal's solve time against this process's. The journal's case
 times add up to the cluster's core time within 2–3 % (measured December 25): what the
-ratio adds is each worker's first case (its imports and builds, ~1.3 s a worker on the
+ratio adds is each worker's first case (its builds, 1.0–1.8 s a worker on the
 aided-spring sweep) and the two cores' contention; "the first cases left out" gives the
 steady state.
 

@@ -10,7 +10,8 @@ microseconds whichever wrapper calls them.
 One BLAS thread (:func:`one_blas_thread`): OpenBLAS's two threads took 14–27 ms for the
 interior point's (1800 × 48)ᵀ(1800 × 48) product with the other core busy (a
 multistart's other worker), one thread 0.33–0.8 ms; NumPy's ``eigh`` of a 48 × 48
-matrix took 24–28 ms on OpenBLAS's two threads with both cores busy, 0.19 ms on one.
+matrix took 24–28 ms on OpenBLAS's two threads with both cores busy (December 24; on
+December 25, 0.17 ms on two threads and 0.19 ms on one, the other core busy).
 """
 
 from __future__ import annotations
@@ -33,20 +34,12 @@ def one_blas_thread() -> AbstractContextManager[Any]:
     return _BLAS.limit(limits=1, user_api="blas")
 
 
-def cholesky(M: np.ndarray) -> np.ndarray:
-    """The lower Cholesky factor L of the symmetric M (its lower triangle is read).
-
-    Raises:
-        numpy.linalg.LinAlgError: M is not positive definite (or holds a NaN).
-    """
-    return np.linalg.cholesky(M)
-
-
 def cholesky_solve(L: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """(L Lᵀ)⁻¹ rhs for the factor of :func:`cholesky`; rhs (n,) or (n, k)."""
+    """(L Lᵀ)⁻¹ rhs for the lower factor L of ``numpy.linalg.cholesky`` (which raises
+    ``LinAlgError`` where its matrix is not positive definite); rhs (n,) or (n, k)."""
     # NumPy has no triangular solver; LU on these 45-60 square triangles costs
     # microseconds, and the factor (not M) keeps the solve as accurate as Cholesky's.
     return np.linalg.solve(L.T, np.linalg.solve(L, rhs))
 
 
-__all__ = ["cholesky", "cholesky_solve", "one_blas_thread"]
+__all__ = ["cholesky_solve", "one_blas_thread"]

@@ -61,7 +61,7 @@ from typing import Any
 
 import numpy as np
 
-from sitstand.optimize.dense import cholesky, cholesky_solve, one_blas_thread
+from sitstand.optimize.dense import cholesky_solve, one_blas_thread
 
 _RELAX = 1e-8  # IPOPT's bound_relax_factor
 _PUSH = 1e-2  # IPOPT's bound_push and bound_frac
@@ -517,7 +517,7 @@ def _barrier_method(
             delta = max(least_delta, delta_last / 3.0 if delta_last > 0 else 0.0)
             while True:
                 try:
-                    factor = cholesky(K + delta * np.eye(n))
+                    factor = np.linalg.cholesky(K + delta * np.eye(n))
                     factorizations += 1
                     break
                 except np.linalg.LinAlgError:

@@ -42,7 +42,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from sitstand.optimize.dense import cholesky, cholesky_solve, one_blas_thread
+from sitstand.optimize.dense import cholesky_solve, one_blas_thread
 
 _INFINITY = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense flag of an equality row
@@ -287,7 +287,7 @@ def _convex_on_active_face(H: np.ndarray, J: np.ndarray, dual: np.ndarray, n: in
     Y, Z = vt[:rank].T, vt[rank:].T
     HZ = H @ Z
     try:
-        factor = cholesky(Z.T @ HZ)
+        factor = np.linalg.cholesky(Z.T @ HZ)
     except np.linalg.LinAlgError:
         return _convexified(H + scale * (Y @ Y.T), floor)
     HYZ = Y.T @ HZ
@@ -308,7 +308,7 @@ def _convexified(H: np.ndarray, floor: float) -> np.ndarray:
     """
     shift = floor * max(float(np.linalg.norm(H)), 1.0)
     try:  # (LAPACK's factorisation fails on a NaN too: then the eigenvalues decide)
-        cholesky(H - shift * np.eye(len(H)))
+        np.linalg.cholesky(H - shift * np.eye(len(H)))
         return H
     except np.linalg.LinAlgError:
         pass

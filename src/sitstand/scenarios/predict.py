@@ -380,9 +380,9 @@ def seeded_draw(sc: Scenario) -> dict[str, Any]:
 
     Everywhere motions uniform in the joint ranges and design values uniform in their
     bounds (the co-design's values are what the device's starts explore), but with the
-    pushing device (motions at half that spread about the straight line: below) and on
-    the hands on a support: motions at half that spread about the straight line, with the
-    default start's hand-off time and hand forces. There the uniform draws put the hands
+    pushing device (below) and on the hands on a support: motions at half that spread
+    about the straight line, and on the hands the default start's hand-off time and hand
+    forces. There the uniform draws put the hands
     out of the arms' reach for much of the rise: measured on the armrests' and the grab
     bar's relaxed problems, 4 subjects each (the preset's and mass ±20 %, stature ±7 %),
     8 starts, only 2–4 of 8 starts converged (the rest were abandoned) against 5–8 of 8
