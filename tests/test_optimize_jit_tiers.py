@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import shutil
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -157,6 +158,81 @@ def test_the_relaxed_and_full_problems_share_their_compiled_functions(tmp_path, 
     assert len(added) == 1 and next(iter(added)).startswith("sitstand_nlp_sample_jacobian")
     assert predictor.relaxed is not None
     assert predictor.relaxed.problem.left_out and predictor.relaxed.model is predictor.model
+    # ... and takes the relaxed build's compiled functions as they are (build's twin)
+    full, relaxed_build = predictor.compiled, predictor.relaxed.compiled
+    assert full.kernels is not None and relaxed_build.kernels is not None
+    for k in (0, 2, 3):  # value, span gradient, span Hessian
+        assert full.kernels.compiled[k] is relaxed_build.kernels.compiled[k]
+    assert full.kernels.compiled[1] is not relaxed_build.kernels.compiled[1]
+    assert all(full._probes[k] is f for k, f in relaxed_build._probes.items())
+
+
+def test_a_build_from_its_twin_is_the_build_alone_bit_for_bit() -> None:
+    """The full problem built from its relaxed twin's functions and built on its own:
+    the same f, g, ∇f, Jacobian and Hessian at any point, bit for bit, and the same
+    prediction."""
+    if jit.compiler() is None:
+        pytest.skip("no C compiler")
+    from sitstand.optimize.nlp import build
+    from sitstand.scenarios.predict import prepare
+    from sitstand.scenarios.scenario import load_preset
+
+    predictor = prepare(load_preset("aided-spring"))
+    assert predictor.relaxed is not None
+    twin = predictor.relaxed.compiled
+    shared = build(predictor.problem, jit=True, twin=twin)
+    alone = build(predictor.problem, jit=True)
+    assert shared.kernels.compiled[3] is twin.kernels.compiled[3]  # type: ignore[union-attr]
+    assert alone.kernels.compiled[3] is not twin.kernels.compiled[3]  # type: ignore[union-attr]
+    P = alone.arguments()["p"]
+    rng = np.random.default_rng(3)
+    x0 = np.asarray(alone.solve().x, dtype=float)
+    lam = rng.normal(size=alone.lbg.size)
+    for x in (x0, x0 + 1e-2 * rng.normal(size=x0.size)):
+        for name, args in (("grad_f", (x, P)), ("jac_g", (x, P)),
+                           ("hess_lag", (x, P, 1.0, lam))):
+            a = shared.derivative_options[name].call(list(args))
+            b = alone.derivative_options[name].call(list(args))
+            assert len(a) == len(b)
+            for u, v in zip(a, b):
+                assert np.array_equal(np.asarray(u), np.asarray(v)), name
+        for u, v in zip(shared.nlp_function(x, P), alone.nlp_function(x, P)):
+            assert np.array_equal(np.asarray(u), np.asarray(v))
+        dense_a, dense_b = shared.evaluate(x, P), alone.evaluate(x, P)
+        assert np.array_equal(dense_a["G"], dense_b["G"])
+    a, b = shared.solve(method="ipopt"), alone.solve(method="ipopt")
+    assert a.objective == b.objective and np.array_equal(a.x, b.x)
+
+
+def test_a_twin_is_not_used_where_its_functions_differ_or_are_upgradable(monkeypatch):
+    """Another problem (more samples) is no twin; nor a build whose optimised libraries
+    now exist (the new build must find them), while a twin still waiting passes its wait
+    on to the build."""
+    from dataclasses import replace
+
+    from sitstand.optimize import nlp
+    from sitstand.scenarios.predict import prepare
+    from sitstand.scenarios.scenario import load_preset
+
+    predictor = prepare(load_preset("unaided"))
+    assert predictor.relaxed is not None
+    twin = predictor.relaxed.compiled
+    problem = predictor.problem
+    assert nlp._reusable(twin, problem, "structured", True) is twin
+    assert nlp._reusable(twin, replace(problem, samples=problem.samples + 10),
+                         "structured", True) is None
+    assert nlp._reusable(twin, problem, "structured", False) is None
+    assert nlp._reusable(twin, problem, "expand", True) is None
+    missing = twin.awaited_libraries
+    try:
+        twin.awaited_libraries = (Path(__file__),)  # "waiting for", and it exists
+        assert twin.upgradable() and nlp._reusable(twin, problem, "structured", True) is None
+        twin.awaited_libraries = (Path(__file__).with_suffix(".missing"),)
+        assert nlp._reusable(twin, problem, "structured", True) is twin
+        full = nlp.build(problem, jit=True, twin=twin)
+        assert Path(__file__).with_suffix(".missing") in full.awaited_libraries
+    finally:
+        twin.awaited_libraries = missing
 
 
 def test_the_quick_compiler_compiles_first_and_gcc_optimises_later(tmp_path, monkeypatch):

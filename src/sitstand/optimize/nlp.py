@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import enum
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +47,7 @@ from sitstand.optimize.jit import compile_tracked
 from sitstand.optimize.problem import Problem, constraint_samples, fixed_mask, sample_points
 from sitstand.optimize.signals import SampleSignals, check_signals_function
 from sitstand.optimize.structured import (
+    SampleFunctions,
     assembly,
     local_sample_functions,
     structured_functions,
@@ -289,6 +290,9 @@ class CompiledProblem:
     imposed: np.ndarray | None = None
     """(r,) the rows of the per-sample model's G that g imposes (None: all); the others
     belong to constraints left out (``Problem.left_out``)."""
+    kernels: Kernels | None = field(default=None, repr=False)
+    """The per-sample functions this build compiled (a structured build with ``jit``),
+    for a twin's build to reuse (:func:`build`'s ``twin``)."""
     _bases: dict[Any, np.ndarray] = field(default_factory=dict, repr=False)
     _warm_solver: Any = field(default=None, repr=False)
     _evaluators: Any = field(default=None, repr=False)
@@ -647,6 +651,21 @@ class CompiledProblem:
         return solve(self, **kwargs)
 
 
+@dataclass(frozen=True)
+class Kernels:
+    """A structured build's per-sample functions, symbolic and compiled.
+
+    Attributes:
+        local: the per-sample SX functions (:func:`~sitstand.optimize.structured.
+            local_sample_functions`).
+        compiled: their maps over the samples as called (compiled C, or as they are
+            where interpreted): value, Jacobian, span gradient, span Hessian.
+    """
+
+    local: SampleFunctions
+    compiled: tuple[Any, ...]
+
+
 def _mapped_probe(probe: ca.Function, count: int) -> ca.Function:
     """The probe over ``count`` samples (parameters and y shared), as one function."""
     mapped = probe.map(f"probe_map_{count}", "serial", count, [5, 6], [])
@@ -679,6 +698,7 @@ def build(
     jit: bool = False,
     mode: str = "structured",
     ipopt_options: dict[str, Any] | None = None,
+    twin: CompiledProblem | None = None,
 ) -> CompiledProblem:
     """Build the NLP and its IPOPT solver once.
 
@@ -693,6 +713,11 @@ def build(
             graph, CasADi's own derivatives) or ``"mx"`` (MX graph over the mapped
             per-sample function, CasADi's own derivatives). All give the same numbers.
         ipopt_options: IPOPT options added to (or replacing) :data:`DEFAULT_IPOPT`.
+        twin: a build of the same problem but for ``left_out`` (a predictor's relaxed
+            problem, for its full one): its compiled value, gradient, Hessian and
+            probes are used as they are, and only the constraint Jacobian is built
+            (:func:`_reusable` says when; otherwise it is ignored). The same functions,
+            so the same numbers bit for bit; the aided-spring full build ~0.45 → ~0.2 s.
 
     Raises:
         InputError: unknown criterion, bad signals interface, unknown signal name, a
@@ -714,8 +739,9 @@ def build(
     nlp = _control_points(spline, x_layout, p_layout, sym)
     f_global = _objective_outside_samples(criteria, model.peak_criteria, nlp, spline, sym)
     rows = _constraint_rows(problem, model, spline, nlp, len(s_pts), sym)
-    nlp_function, derivative_options, probes, awaited = _derivatives(
-        problem, model, spline, nlp, rows, f_global, s_pts, w_pts, mode, jit
+    nlp_function, derivative_options, probes, awaited, kernels = _derivatives(
+        problem, model, spline, nlp, rows, f_global, s_pts, w_pts, mode, jit,
+        _reusable(twin, problem, mode, jit),
     )
     ipopt = {**DEFAULT_IPOPT, **(ipopt_options or {})}
     options = _solver_options(ipopt, expand=mode == "expand", jit=jit and mode != "structured")
@@ -732,13 +758,33 @@ def build(
         jit=jit, fixed=model.fixed, baked=model.baked, mode=mode,
         derivative_options=derivative_options, _probes=probes,
         design_scale=model.design_scale, awaited_libraries=awaited,
-        imposed=None if model.r == model.n_rows else model.imposed,
+        imposed=None if model.r == model.n_rows else model.imposed, kernels=kernels,
     )
     compiled.build_time_s = time.perf_counter() - t_start
     return compiled
 
 
 # --- the steps of build ------------------------------------------------------------------
+
+
+def _reusable(twin: CompiledProblem | None, problem: Problem, mode: str, jit: bool
+              ) -> CompiledProblem | None:
+    """``twin`` if its per-sample functions are this build's, else None.
+
+    They are when both are structured builds compiled to C and the problems are the
+    same objects field by field but for ``left_out``, which only selects the rows of g
+    (and so the Jacobian's; the value and the Hessian cover every row): how
+    :func:`~sitstand.scenarios.predict.prepare` makes a relaxed problem from the full
+    one. Not when the twin is :meth:`~CompiledProblem.upgradable` (its optimised
+    libraries now exist: a new build finds them); a twin still waiting for them passes
+    its wait on (this build's ``awaited_libraries`` include the twin's).
+    """
+    if (twin is None or twin.kernels is None or not jit or mode != "structured"
+            or twin.upgradable()):
+        return None
+    same = all(getattr(twin.problem, f.name) is getattr(problem, f.name)
+               for f in fields(Problem) if f.name != "left_out")
+    return twin if same else None
 
 
 @dataclass(frozen=True)
@@ -1053,11 +1099,15 @@ def _derivatives(
     w_pts: np.ndarray,
     mode: str,
     jit: bool,
-) -> tuple[ca.Function, dict[str, Any], dict[int, ca.Function], tuple[Any, ...]]:
+    twin: CompiledProblem | None = None,
+) -> tuple[ca.Function, dict[str, Any], dict[int, ca.Function], tuple[Any, ...],
+           Kernels | None]:
     """The NLP function ``(x, p) -> (f, g)``, IPOPT's derivative options, the probes
-    over the sample counts ``evaluate`` uses (compiled ones; else built on first use) and
+    over the sample counts ``evaluate`` uses (compiled ones; else built on first use),
     the optimised libraries the build waited for (:func:`~sitstand.optimize.jit.
-    compile_tracked`).
+    compile_tracked`) and the compiled per-sample functions (with ``jit``).
+    ``twin``: a build whose per-sample functions but the Jacobian are these
+    (:func:`_reusable`).
 
     Structured mode assembles the exact derivatives from the per-sample ones
     (:mod:`sitstand.optimize.structured`); the other modes map the per-sample model over
@@ -1082,16 +1132,26 @@ def _derivatives(
             f = f + T * ca.dot(ca.DM(list(model.weights)), ca.mtimes(Lm, ca.DM(w_pts)))
         G = Gm[model.imposed.tolist(), rows.chosen.tolist()]
         g = ca.vertcat(rows.head, ca.vec(G), ca.vec(Em), rows.tail)
-        return ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"]), {}, {}, ()
+        return ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"]), {}, {}, (), None
+    like = twin.kernels if twin is not None and twin.kernels is not None else None
     local = local_sample_functions(model.function, spline, s_pts, n_y, model.n_p, free_T,
-                                   np.asarray(model.weights, dtype=float), model.imposed)
+                                   np.asarray(model.weights, dtype=float), model.imposed,
+                                   like=like.local if like is not None else None)
     asm = assembly(local, spline, free_T, n_y)
     per_sample = map_samples(local, asm)
     counts = list(dict.fromkeys((N, problem.dense_samples,
                                  *([problem.report_samples] if problem.report_samples else []))))
     probes: dict[int, ca.Function] = {}
     awaited: tuple[Path, ...] = ()
-    if jit:  # the loops over the samples as C (cached on disk); the glue stays MX
+    kernels = None
+    if jit and twin is not None and like is not None:  # the twin's but the Jacobian
+        (jacobian,), awaited = compile_tracked([per_sample[1]], "sitstand_nlp",
+                                               [INTERPRET_JACOBIAN_BYTES])
+        per_sample = [like.compiled[0], jacobian, *like.compiled[2:]]
+        probes = dict(twin._probes)
+        awaited = tuple(dict.fromkeys((*twin.awaited_libraries, *awaited)))
+        kernels = Kernels(local, tuple(per_sample))
+    elif jit:  # the loops over the samples as C (cached on disk); the glue stays MX
         maps = [_mapped_probe(model.probe, k) for k in counts]
         interpret = [None, INTERPRET_JACOBIAN_BYTES, None, INTERPRET_HESSIAN_BYTES,
                      *([None] * len(maps))]
@@ -1099,13 +1159,14 @@ def _derivatives(
                                                 interpret)
         per_sample = compiled_fns[: len(per_sample)]
         probes = dict(zip(counts, compiled_fns[len(per_sample) :]))
+        kernels = Kernels(local, tuple(per_sample))
     xi = ca.vertcat(ca.vec(C), T if free_T else ca.MX(0, 1), y)
     nlp_function, grad_f, jac_g, hess_l = structured_functions(
         local, per_sample, asm, X, P, xi, model.n_p, T if not free_T else ca.MX(1.0), s_pts,
         w_pts, r, e, f_global, rows.head, rows.tail, rows.chosen,
     )
     return (nlp_function, {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_l}, probes,
-            awaited)
+            awaited, kernels)
 
 
 def _concatenated(parts: list[Any], dtype: Any = float) -> np.ndarray:

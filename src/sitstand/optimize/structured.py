@@ -21,7 +21,7 @@ enough to compile to C in a fraction of a second (:mod:`sitstand.optimize.jit`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -66,12 +66,18 @@ def local_sample_functions(
     free_T: bool,
     criteria_weights: np.ndarray,
     imposed: np.ndarray | None = None,
+    like: SampleFunctions | None = None,
 ) -> SampleFunctions:
     """Build the per-sample functions of the local variables (SX, not yet mapped).
 
     Args:
         imposed: the rows of the model's G that the constraint Jacobian covers (default:
             all).
+        like: the functions of the same per-sample model, samples and spline with other
+            rows imposed (a problem and its twin that leaves rows out): their value,
+            gradient and Hessian cover every row, so they are taken as they are and
+            only the Jacobian is built (the Hessian's graph took 56 of the aided-spring
+            full build's ~450 ms).
     """
     n = spline.n
     nc_loc = (DEGREE + 1) * n
@@ -94,18 +100,21 @@ def local_sample_functions(
     # The full GE when every row is imposed, so that the function (and its C) is the same
     # as before left-out rows existed.
     GE_imposed = GE if len(imposed) == n_rows else ca.vertcat(G[imposed.tolist()], E)
+    common = [ul, b, s, wq, p, T_in]
+    names = ["ul", "b", "s", "wq", "p", "T"]
+    jacobian = ca.Function(
+        "sample_jacobian", common, [ca.densify(ca.jacobian(GE_imposed, ul))], names, ["jac"]
+    )
+    if like is not None:
+        assert like.n_rows == n_rows and like.n_local == ul.numel(), "not the same model"
+        return replace(like, jacobian=jacobian, imposed=imposed)
     sigma = ca.SX.sym("sigma")
     lam = ca.SX.sym("lam", GE.numel())
     H, grad_lag = _lagrangian_hessian(sample_fn, derivs, T, y, ul, s, p, wq, sigma, lam,
                                       criteria_weights, free_T)
-    common = [ul, b, s, wq, p, T_in]
-    names = ["ul", "b", "s", "wq", "p", "T"]
     value = ca.Function("sample_value", common, [phi, GE], names, ["phi", "GE"])
     gradient = ca.Function("sample_gradient", common, [phi, ca.gradient(phi, ul)], names,
                            ["phi", "grad"])
-    jacobian = ca.Function(
-        "sample_jacobian", common, [ca.densify(ca.jacobian(GE_imposed, ul))], names, ["jac"]
-    )
     hessian = ca.Function(
         "sample_hessian",
         common + [sigma, lam],

@@ -101,7 +101,10 @@ class Predictor:
         the same numbers, faster; :meth:`CompiledProblem.upgradable`)."""
         if self._compiled is None or self._compiled.upgradable():
             start = time.perf_counter()
-            self._compiled = build(self.problem, jit=self.jit, ipopt_options=self.ipopt_options)
+            # The relaxed build's compiled functions are this one's but the Jacobian.
+            twin = self.relaxed._compiled if self.relaxed is not None else None
+            self._compiled = build(self.problem, jit=self.jit, ipopt_options=self.ipopt_options,
+                                   twin=twin)
             self.build_time_s += time.perf_counter() - start
         return self._compiled
 
@@ -509,9 +512,11 @@ def prepare(
     the full one when a prediction first needs it (see :class:`Predictor`). The two share
     their per-sample model: the relaxed problem leaves the contact rows out of g
     (``Problem.left_out``) but still computes them, so both run the same compiled
-    functions but for the constraint Jacobian, and the full problem's first build compiles
-    that Jacobian alone. (With strength rows the relaxed model has no strength margins, a
-    model of its own: their capacities are costly to evaluate.)
+    functions but for the constraint Jacobian, and the full problem's build takes the
+    relaxed build's compiled functions as they are and builds that Jacobian alone
+    (``build``'s ``twin``: the aided-spring's full build 0.45–0.49 → 0.17 s). (With
+    strength rows the relaxed model has no strength margins, a model of its own: their
+    capacities are costly to evaluate.)
 
     Args:
         ipopt_options: IPOPT options over the defaults (``nlp.DEFAULT_IPOPT``) for every
