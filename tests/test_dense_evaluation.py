@@ -76,7 +76,7 @@ def test_the_reported_grid_is_compiled_and_gives_the_interpreted_numbers(aided):
     x = np.asarray(prediction.best.x, dtype=float)
     s = np.linspace(0.0, 1.0, DENSE_SAMPLES)
     got = compiled.evaluate(x, P, s)
-    compiled._probes[DENSE_SAMPLES] = nlp._mapped_probe(compiled.probe, DENSE_SAMPLES)
+    compiled._probes[DENSE_SAMPLES] = nlp._mapped_probe(compiled.probe, DENSE_SAMPLES).function
     try:
         interpreted = compiled.evaluate(x, P, s)
     finally:

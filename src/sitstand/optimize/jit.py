@@ -6,7 +6,17 @@ cache directory (``$SITSTAND_CACHE`` or ``~/.cache/sitstand/jit``). Missing libr
 compiled concurrently (one compiler process per function, so the largest function sets
 the wall time), each written under a temporary name and renamed, so parallel builds do
 not collide; then they are loaded with ``casadi.external``. A later build of the same
-structure costs the code generation and a ``dlopen``: milliseconds.
+structure costs a ``dlopen`` (and the code generation of the functions without a recipe).
+
+Recipes: the code generation is most of a later build's cost (the aided-spring's span
+Hessian: 812 kB of C in 134–141 ms). A function mapped over samples
+(:func:`map_function`) carries a *recipe*, what determines its C: the map's arguments
+and the serialisation of the per-sample function (29 ms for that Hessian, deterministic
+from process to process), with CasADi's version and the code generator's options. The
+first build writes, beside the libraries, which source the recipe gave (its SHA-256 and
+size); a later build that finds it, and the library that source names, loads the
+library without generating anything. Where the library is missing, the source is
+generated as before (and a recipe that named another source is rewritten).
 
 Flags: ``-Og`` compiled the unaided problem's functions in 0.3 s against 0.7 s for
 ``-O1`` and 0.9 s for ``-O2``, and the solves were as fast (measured side by side);
@@ -58,6 +68,8 @@ import subprocess
 import tempfile
 import time
 import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -101,11 +113,80 @@ def _cpu() -> str:
     return "\n".join(keep) or platform.machine()
 
 
-def _library(directory: Path, stem: str, name: str, source: bytes, used: tuple[str, ...]
+def _library(directory: Path, stem: str, name: str, source: str, used: tuple[str, ...]
              ) -> Path:
+    """The library of the C source whose SHA-256 is ``source`` (hex), compiled with
+    ``used``."""
     key = " ".join(used) + ("\n" + _cpu() if "-march=native" in used else "")
-    digest = hashlib.sha256(source + key.encode()).hexdigest()[:24]
+    digest = hashlib.sha256((source + key).encode()).hexdigest()[:24]
     return directory / f"{stem}_{name}_{digest}.so"
+
+
+@dataclass(frozen=True)
+class MappedFunction:
+    """A per-sample function mapped over samples, with its recipe (module docstring).
+
+    Attributes:
+        function: the map as one function (inputs and outputs named as the per-sample
+            function's).
+        per_sample: the function mapped.
+        arguments: the map's (name, count, shared, summed), as :func:`map_function`'s.
+    """
+
+    function: ca.Function
+    per_sample: ca.Function
+    arguments: tuple[str, int, tuple[int, ...], tuple[int, ...]]
+
+    def recipe(self) -> bytes:
+        """What determines the function's C source: the map's arguments and the
+        per-sample function's serialisation."""
+        head = repr(("serial map", *self.arguments)).encode()
+        return head + b"\n" + self.per_sample.serialize().encode()
+
+
+def map_function(f: ca.Function, name: str, count: int, shared: list[int],
+                 summed: list[int]) -> MappedFunction:
+    """``f`` over ``count`` samples in a serial loop, as one function named ``name``.
+
+    Args:
+        shared: inputs that are the same for every sample (given once).
+        summed: outputs summed over the samples (the others side by side, one column
+            block a sample).
+    """
+    m = f.map(f"{name}_map", "serial", count, shared, summed)
+    args = [ca.MX.sym(m.name_in(i), m.sparsity_in(i)) for i in range(m.n_in())]
+    mapped = ca.Function(name, args, m.call(args), [f.name_in(i) for i in range(f.n_in())],
+                         [f.name_out(i) for i in range(f.n_out())])
+    return MappedFunction(mapped, f, (name, count, tuple(shared), tuple(summed)))
+
+
+_CODEGEN_OPTIONS = {"with_header": False}
+_RECIPES = b"sitstand recipes 1"  # the recipe files' format; a new one: new files
+
+
+def _recipe_file(directory: Path, stem: str, name: str, recipe: bytes) -> Path:
+    casadi = f"{ca.CasadiMeta.version()} {ca.CasadiMeta.git_revision()}"  # its code generator
+    key = b"\n".join((_RECIPES, casadi.encode(), repr(_CODEGEN_OPTIONS).encode(), recipe))
+    return directory / f"{stem}_{name}_{hashlib.sha256(key).hexdigest()[:24]}.recipe"
+
+
+def _recipe_source(path: Path) -> tuple[str, int] | None:
+    """The (SHA-256, size) of the source a recipe file names, or None."""
+    try:
+        digest, size = path.read_text().split()
+        return digest, int(size)
+    except (OSError, ValueError):
+        return None
+
+
+def _write_recipe(path: Path, digest: str, size: int) -> None:
+    partial = path.with_suffix(f".{os.getpid()}.tmp")
+    partial.write_text(f"{digest} {size}\n")
+    os.replace(partial, path)  # atomic: a parallel build reads the old file or the new
+
+
+class _StaleRecipe(RuntimeError):
+    """A recipe named a library that is not the function's (another signature)."""
 
 
 def background_priority() -> str:
@@ -170,14 +251,14 @@ def compiler() -> str | None:
 
 
 def _source(function: ca.Function, tmp: str) -> bytes:
-    gen = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
+    gen = ca.CodeGenerator(f"{function.name()}.c", dict(_CODEGEN_OPTIONS))
     gen.add(function)
     gen.generate(tmp + os.sep)
     return Path(tmp, f"{function.name()}.c").read_bytes()
 
 
 def compile_functions(
-    functions: list[ca.Function], stem: str = "sitstand",
+    functions: list[ca.Function | MappedFunction], stem: str = "sitstand",
     interpret_above: list[int | None] | None = None,
 ) -> list[ca.Function]:
     """The same functions, compiled to C (through the cache); unchanged if no compiler.
@@ -190,13 +271,13 @@ def compile_functions(
 
     Returns:
         one ``casadi.external`` per input function, same names and signatures (or the
-        function itself where interpreted).
+        function itself where interpreted; a :class:`MappedFunction`'s ``function``).
     """
     return compile_tracked(functions, stem, interpret_above)[0]
 
 
 def compile_tracked(
-    functions: list[ca.Function], stem: str = "sitstand",
+    functions: list[ca.Function | MappedFunction], stem: str = "sitstand",
     interpret_above: list[int | None] | None = None,
 ) -> tuple[list[ca.Function], tuple[Path, ...]]:
     """:func:`compile_functions`, and the optimised libraries this build did not find
@@ -205,21 +286,44 @@ def compile_tracked(
     faster, with the same numbers. Empty when every library was there (or without a
     compiler)."""
     cc = compiler()
+    plain = [_plain(item) for item in functions]
     if cc is None:
-        return functions, ()
+        return plain, ()
     limits = interpret_above or [None] * len(functions)
     if len(limits) != len(functions):
         raise ValueError("interpret_above: one entry per function")
     try:
-        return _compile(functions, stem, cc, limits)
+        try:
+            return _compile(functions, stem, cc, limits)
+        except _StaleRecipe:  # generate every source, and write the recipes anew
+            return _compile(plain, stem, cc, limits, recipes=functions)
     except (OSError, RuntimeError) as error:  # no writable cache, a compiler failure
         warnings.warn(f"JIT compilation skipped ({error}); using CasADi's virtual machine",
                       RuntimeWarning, stacklevel=2)
-        return functions, ()
+        return plain, ()
 
 
-def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int | None]
+def _plain(item: ca.Function | MappedFunction) -> ca.Function:
+    return item.function if isinstance(item, MappedFunction) else item
+
+
+def _final_flags(size: int, limit: int | None, quick: str | None, tiered: bool,
+                 used: tuple[str, ...], optimised: tuple[str, ...]) -> tuple[str, ...]:
+    """The flags of a source's final library (the one a build uses once it exists):
+    the background tier's for a large source (or one that may be interpreted), else
+    :func:`flags`."""
+    if quick is not None and size > QUICK_ABOVE_BYTES:
+        return optimised if size > TIERED_BYTES else used
+    if tiered and (size > TIERED_BYTES or (limit is not None and size > limit)):
+        return optimised
+    return used
+
+
+def _compile(functions: Sequence[ca.Function | MappedFunction], stem: str, cc: str,
+             limits: list[int | None],
+             recipes: Sequence[ca.Function | MappedFunction] | None = None,
              ) -> tuple[list[ca.Function], tuple[Path, ...]]:
+    """``recipes``: the recipes to write (not read) for ``functions`` (plain ones)."""
     used = flags()
     tiered = "SITSTAND_CFLAGS" not in os.environ
     fast = (*FAST_FLAGS, *REQUIRED)
@@ -229,28 +333,43 @@ def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int 
     libraries: list[Path | None] = []  # None: this function as it is (the VM)
     awaited: list[Path] = []  # the optimised libraries the background compiler makes
     jobs: list[tuple[subprocess.Popen[bytes], Path, Path]] = []
+    recipe_files: list[Path | None] = []  # where a library came from a recipe alone
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
-        for f, limit in zip(functions, limits, strict=True):
+        for k, (item, limit) in enumerate(zip(functions, limits, strict=True)):
+            f = _plain(item)
+            carrier = recipes[k] if recipes is not None else item
+            recipe = (_recipe_file(directory, stem, f.name(), carrier.recipe())
+                      if isinstance(carrier, MappedFunction) else None)
+            known = _recipe_source(recipe) if recipe is not None and recipes is None else None
+            if known is not None:  # the source's library, if it exists: no source needed
+                final = _final_flags(known[1], limit, quick, tiered, used, optimised)
+                library = _library(directory, stem, f.name(), known[0], final)
+                if library.exists():
+                    libraries.append(library)
+                    recipe_files.append(recipe)
+                    continue
+            recipe_files.append(None)
             source = _source(f, tmp)
-            library = _library(directory, stem, f.name(), source, used)
+            digest = hashlib.sha256(source).hexdigest()
+            if recipe is not None and known != (digest, len(source)):
+                _write_recipe(recipe, digest, len(source))
+            final = _final_flags(len(source), limit, quick, tiered, used, optimised)
+            library = _library(directory, stem, f.name(), digest, final)
             command = [cc, *used]
             interpreted = limit is not None and len(source) > limit
             if quick is not None and len(source) > QUICK_ABOVE_BYTES:
                 # the quick tier now, the optimised library later
-                final = optimised if len(source) > TIERED_BYTES else used
-                library = _library(directory, stem, f.name(), source, final)
                 if not library.exists():
                     _compile_later(cc, final, source, library)
                     awaited.append(library)
-                    library = _library(directory, stem, f.name(), source,
+                    library = _library(directory, stem, f.name(), digest,
                                        (Path(quick).name, *REQUIRED))
                     command = [quick, *REQUIRED]
             elif tiered and (len(source) > TIERED_BYTES or interpreted):
-                library = _library(directory, stem, f.name(), source, optimised)
                 if not library.exists():
                     _compile_later(cc, optimised, source, library)
                     awaited.append(library)
-                    library = _library(directory, stem, f.name(), source, fast)
+                    library = _library(directory, stem, f.name(), digest, fast)
                     command = [cc, *fast]
                     if interpreted and not library.exists():
                         libraries.append(None)
@@ -268,5 +387,29 @@ def _compile(functions: list[ca.Function], stem: str, cc: str, limits: list[int 
             if process.returncode != 0:
                 raise RuntimeError(f"C compilation failed: {err.decode()[:500]}")
             os.replace(out, library)
-    return ([f if lib is None else ca.external(f.name(), str(lib))
-             for f, lib in zip(functions, libraries)], tuple(awaited))
+    loaded = []
+    for item, found, recipe in zip(functions, libraries, recipe_files, strict=True):
+        f = _plain(item)
+        if found is None:
+            loaded.append(f)
+            continue
+        if recipe is None:
+            loaded.append(ca.external(f.name(), str(found)))
+            continue
+        try:  # a library found by its recipe alone: checked against the function
+            external = ca.external(f.name(), str(found))
+            same = _same_signature(external, f)
+        except RuntimeError:  # CasADi's: not this function's symbols
+            same = False
+        if not same:
+            recipe.unlink(missing_ok=True)  # a file of sitstand's own cache
+            raise _StaleRecipe(f"{recipe.name}: not {f.name()}'s library")
+        loaded.append(external)
+    return loaded, tuple(awaited)
+
+
+def _same_signature(a: ca.Function, b: ca.Function) -> bool:
+    """The same inputs and outputs, shapes and sparsity (a recipe's safety check)."""
+    return (a.n_in() == b.n_in() and a.n_out() == b.n_out()
+            and all(a.sparsity_in(i) == b.sparsity_in(i) for i in range(a.n_in()))
+            and all(a.sparsity_out(i) == b.sparsity_out(i) for i in range(a.n_out())))

@@ -43,7 +43,7 @@ import numpy as np
 from sitstand.errors import InputError
 from sitstand.optimize.abandon import AbandonWatch
 from sitstand.optimize.criteria import Criterion
-from sitstand.optimize.jit import compile_tracked
+from sitstand.optimize.jit import MappedFunction, compile_tracked, map_function
 from sitstand.optimize.problem import Problem, constraint_samples, fixed_mask, sample_points
 from sitstand.optimize.signals import SampleSignals, check_signals_function
 from sitstand.optimize.structured import (
@@ -589,7 +589,7 @@ class CompiledProblem:
 
     def _probe(self, count: int) -> ca.Function:
         if count not in self._probes:
-            self._probes[count] = _mapped_probe(self.probe, count)
+            self._probes[count] = _mapped_probe(self.probe, count).function
         return self._probes[count]
 
     def _buffer(self, probe: ca.Function, count: int) -> tuple[Any, Any]:
@@ -666,14 +666,9 @@ class Kernels:
     compiled: tuple[Any, ...]
 
 
-def _mapped_probe(probe: ca.Function, count: int) -> ca.Function:
+def _mapped_probe(probe: ca.Function, count: int) -> MappedFunction:
     """The probe over ``count`` samples (parameters and y shared), as one function."""
-    mapped = probe.map(f"probe_map_{count}", "serial", count, [5, 6], [])
-    args: list[Any] = [
-        ca.MX.sym(probe.name_in(i), mapped.sparsity_in(i)) for i in range(probe.n_in())
-    ]
-    outputs: Any = mapped(*args)
-    return ca.Function(f"probe_{count}", args, list(outputs))
+    return map_function(probe, f"probe_{count}", count, [5, 6], [])
 
 
 def _solver_options(ipopt: dict[str, Any], expand: bool, jit: bool) -> dict[str, Any]:
@@ -1138,24 +1133,25 @@ def _derivatives(
                                    np.asarray(model.weights, dtype=float), model.imposed,
                                    like=like.local if like is not None else None)
     asm = assembly(local, spline, free_T, n_y)
-    per_sample = map_samples(local, asm)
+    maps = map_samples(local, asm)
+    per_sample: list[Any] = [m.function for m in maps]
     counts = list(dict.fromkeys((N, problem.dense_samples,
                                  *([problem.report_samples] if problem.report_samples else []))))
     probes: dict[int, ca.Function] = {}
     awaited: tuple[Path, ...] = ()
     kernels = None
     if jit and twin is not None and like is not None:  # the twin's but the Jacobian
-        (jacobian,), awaited = compile_tracked([per_sample[1]], "sitstand_nlp",
+        (jacobian,), awaited = compile_tracked([maps[1]], "sitstand_nlp",
                                                [INTERPRET_JACOBIAN_BYTES])
         per_sample = [like.compiled[0], jacobian, *like.compiled[2:]]
         probes = dict(twin._probes)
         awaited = tuple(dict.fromkeys((*twin.awaited_libraries, *awaited)))
         kernels = Kernels(local, tuple(per_sample))
     elif jit:  # the loops over the samples as C (cached on disk); the glue stays MX
-        maps = [_mapped_probe(model.probe, k) for k in counts]
+        probe_maps = [_mapped_probe(model.probe, k) for k in counts]
         interpret = [None, INTERPRET_JACOBIAN_BYTES, None, INTERPRET_HESSIAN_BYTES,
-                     *([None] * len(maps))]
-        compiled_fns, awaited = compile_tracked([*per_sample, *maps], "sitstand_nlp",
+                     *([None] * len(probe_maps))]
+        compiled_fns, awaited = compile_tracked([*maps, *probe_maps], "sitstand_nlp",
                                                 interpret)
         per_sample = compiled_fns[: len(per_sample)]
         probes = dict(zip(counts, compiled_fns[len(per_sample) :]))

@@ -27,6 +27,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from sitstand.optimize.jit import MappedFunction, map_function
 from sitstand.trajectory.bspline import DEGREE, SplineParametrisation
 
 
@@ -307,8 +308,9 @@ def jacobian_sparsity(
     return out[0], out[1], out[2], out[3]  # type: ignore[return-value]
 
 
-def mapped(functions: SampleFunctions, asm: Assembly) -> list[ca.Function]:
-    """The per-sample functions repeated over the samples, as a flat list.
+def mapped(functions: SampleFunctions, asm: Assembly) -> list[MappedFunction]:
+    """The per-sample functions repeated over the samples, as a flat list (each with its
+    recipe for the compiled-C cache, :func:`~sitstand.optimize.jit.map_function`).
 
     ``[value (all N), jacobian (all N), gradient, hessian (summed over the samples of
     a span, for the largest span)]``; p, T (and sigma) are shared. A smaller span is
@@ -318,10 +320,10 @@ def mapped(functions: SampleFunctions, asm: Assembly) -> list[ca.Function]:
     """
     N = len(functions.first)
     size = max(g.stop - g.start for g in asm.groups)
-    return [_map(functions.value, N, [4, 5], [], f"sample_value_x{N}"),
-            _map(functions.jacobian, N, [4, 5], [], f"sample_jacobian_x{N}"),
-            _map(functions.gradient, size, [4, 5], [0, 1], f"span_gradient_x{size}"),
-            _map(functions.hessian, size, [4, 5, 6], [0, 1], f"span_hessian_x{size}")]
+    return [map_function(functions.value, f"sample_value_x{N}", N, [4, 5], []),
+            map_function(functions.jacobian, f"sample_jacobian_x{N}", N, [4, 5], []),
+            map_function(functions.gradient, f"span_gradient_x{size}", size, [4, 5], [0, 1]),
+            map_function(functions.hessian, f"span_hessian_x{size}", size, [4, 5, 6], [0, 1])]
 
 
 def _padded(M: Any, group: slice, width: int, zero: bool = False) -> Any:
@@ -332,14 +334,6 @@ def _padded(M: Any, group: slice, width: int, zero: bool = False) -> Any:
         return block
     fill = type(M)(M.size1(), missing) if zero else ca.repmat(M[:, group.stop - 1], 1, missing)
     return ca.horzcat(block, fill)
-
-
-def _map(f: ca.Function, count: int, shared: list[int], summed: list[int], name: str
-         ) -> ca.Function:
-    m = f.map(f"{name}_map", "serial", count, shared, summed)
-    args = [ca.MX.sym(m.name_in(i), m.sparsity_in(i)) for i in range(m.n_in())]
-    return ca.Function(name, args, m.call(args), [f.name_in(i) for i in range(f.n_in())],
-                       [f.name_out(i) for i in range(f.n_out())])
 
 
 def structured_functions(
