@@ -29,9 +29,9 @@ import math
 import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from html import escape  # not xml.sax.saxutils: it imports urllib.request (30 ms)
 from pathlib import Path
 from typing import Any
-from xml.sax.saxutils import escape
 
 import numpy as np
 

@@ -52,8 +52,8 @@ from __future__ import annotations
 
 import math
 import textwrap
+from html import escape  # not xml.sax.saxutils: it imports urllib.request (30 ms)
 from pathlib import Path
-from xml.sax.saxutils import escape
 
 import numpy as np
 
