@@ -280,7 +280,8 @@ def _convex_on_active_face(H: np.ndarray, J: np.ndarray, dual: np.ndarray, n: in
     active = np.flatnonzero(dual != 0.0)
     if not active.size:
         return _convexified(H, floor)
-    A = np.vstack([np.eye(n), J])[active]
+    on_x, on_g = active[active < n], active[active >= n] - n  # rows of [I; J], in order
+    A = np.concatenate([np.eye(n)[on_x], J[on_g]])
     A = A / np.maximum(np.linalg.norm(A, axis=1, keepdims=True), 1e-300)
     _, values, vt = np.linalg.svd(A)
     rank = int((values > 1e-10 * values[0]).sum())
