@@ -117,3 +117,27 @@ def test_a_second_build_of_a_scenario_generates_no_c(cache, monkeypatch) -> None
     assert generated == []
     a, b = first.predict(starts=1, processes=1), second.predict(starts=1, processes=1)
     assert a.best.objective == b.best.objective and np.array_equal(a.best.x, b.best.x)
+
+
+def test_a_maps_signature_is_the_signature_of_the_map_itself() -> None:
+    """The recipe's check compares a library with the signature the map would have,
+    without making the map: that signature is the map's, for every map the NLP
+    compiles."""
+    from sitstand.optimize import nlp
+    from sitstand.optimize.structured import assembly, mapped
+    from sitstand.scenarios.predict import prepare
+    from sitstand.scenarios.scenario import load_preset
+
+    def same(m: jit.MappedFunction) -> bool:
+        inputs, outputs = m.signature()
+        return jit._has_signature(m.function, inputs, outputs)
+
+    assert same(_mapped()) and same(jit.map_function(_per_sample(), "k", 4, [], []))
+    assert same(jit.map_function(_per_sample(), "k", 4, [0, 1], [0, 1]))
+    assert not jit._has_signature(_mapped(count=5).function, *_mapped(count=7).signature())
+    compiled = prepare(load_preset("aided-spring")).relaxed.compiled  # type: ignore[union-attr]
+    assert compiled.kernels is not None
+    xl = compiled.x_layout
+    asm = assembly(compiled.kernels.local, compiled.spline, xl.free_T, xl.n_z + xl.n_epigraph)
+    for m in [*mapped(compiled.kernels.local, asm), nlp._mapped_probe(compiled.probe, 1991)]:
+        assert same(m), m.name

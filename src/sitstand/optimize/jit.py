@@ -70,6 +70,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import casadi as ca
@@ -126,38 +127,66 @@ def _library(directory: Path, stem: str, name: str, source: str, used: tuple[str
 class MappedFunction:
     """A per-sample function mapped over samples, with its recipe (module docstring).
 
+    The map itself (:attr:`function`) is made when first asked for: a build that finds
+    its library by the recipe never needs it (CasADi took 86 ms to map the aided-spring's
+    probe over the dense grid's 1 991 samples).
+
     Attributes:
-        function: the map as one function (inputs and outputs named as the per-sample
-            function's).
         per_sample: the function mapped.
-        arguments: the map's (name, count, shared, summed), as :func:`map_function`'s.
+        name: the map's name.
+        count: samples, one after the other (a serial loop).
+        shared: inputs that are the same for every sample (given once).
+        summed: outputs summed over the samples (the others side by side, one column
+            block a sample).
     """
 
-    function: ca.Function
     per_sample: ca.Function
-    arguments: tuple[str, int, tuple[int, ...], tuple[int, ...]]
+    name: str
+    count: int
+    shared: tuple[int, ...]
+    summed: tuple[int, ...]
+
+    @cached_property
+    def function(self) -> ca.Function:
+        """The map as one function, its inputs and outputs named as the per-sample
+        function's."""
+        f = self.per_sample
+        m = f.map(f"{self.name}_map", "serial", self.count, list(self.shared),
+                  list(self.summed))
+        args = [ca.MX.sym(m.name_in(i), m.sparsity_in(i)) for i in range(m.n_in())]
+        return ca.Function(self.name, args, m.call(args),
+                           [f.name_in(i) for i in range(f.n_in())],
+                           [f.name_out(i) for i in range(f.n_out())])
 
     def recipe(self) -> bytes:
         """What determines the function's C source: the map's arguments and the
         per-sample function's serialisation."""
-        head = repr(("serial map", *self.arguments)).encode()
+        head = repr(("serial map", self.name, self.count, self.shared, self.summed)).encode()
         return head + b"\n" + self.per_sample.serialize().encode()
+
+    def signature(self) -> tuple[list[ca.Sparsity], list[ca.Sparsity]]:
+        """The map's input and output sparsity, from the per-sample function's (a shared
+        input or a summed output as it is, the others repeated side by side)."""
+        f = self.per_sample
+
+        def side_by_side(sp: ca.Sparsity, once: bool) -> ca.Sparsity:
+            return sp if once else ca.repmat(sp, 1, self.count)
+
+        return ([side_by_side(f.sparsity_in(i), i in self.shared) for i in range(f.n_in())],
+                [side_by_side(f.sparsity_out(i), i in self.summed) for i in range(f.n_out())])
 
 
 def map_function(f: ca.Function, name: str, count: int, shared: list[int],
                  summed: list[int]) -> MappedFunction:
-    """``f`` over ``count`` samples in a serial loop, as one function named ``name``.
+    """``f`` over ``count`` samples in a serial loop, as one function named ``name``
+    (:class:`MappedFunction`, whose ``function`` is the map).
 
     Args:
         shared: inputs that are the same for every sample (given once).
         summed: outputs summed over the samples (the others side by side, one column
             block a sample).
     """
-    m = f.map(f"{name}_map", "serial", count, shared, summed)
-    args = [ca.MX.sym(m.name_in(i), m.sparsity_in(i)) for i in range(m.n_in())]
-    mapped = ca.Function(name, args, m.call(args), [f.name_in(i) for i in range(f.n_in())],
-                         [f.name_out(i) for i in range(f.n_out())])
-    return MappedFunction(mapped, f, (name, count, tuple(shared), tuple(summed)))
+    return MappedFunction(f, name, count, tuple(shared), tuple(summed))
 
 
 _CODEGEN_OPTIONS = {"with_header": False}
@@ -286,9 +315,8 @@ def compile_tracked(
     faster, with the same numbers. Empty when every library was there (or without a
     compiler)."""
     cc = compiler()
-    plain = [_plain(item) for item in functions]
     if cc is None:
-        return plain, ()
+        return [_plain(item) for item in functions], ()
     limits = interpret_above or [None] * len(functions)
     if len(limits) != len(functions):
         raise ValueError("interpret_above: one entry per function")
@@ -296,15 +324,19 @@ def compile_tracked(
         try:
             return _compile(functions, stem, cc, limits)
         except _StaleRecipe:  # generate every source, and write the recipes anew
-            return _compile(plain, stem, cc, limits, recipes=functions)
+            return _compile(functions, stem, cc, limits, read_recipes=False)
     except (OSError, RuntimeError) as error:  # no writable cache, a compiler failure
         warnings.warn(f"JIT compilation skipped ({error}); using CasADi's virtual machine",
                       RuntimeWarning, stacklevel=2)
-        return plain, ()
+        return [_plain(item) for item in functions], ()
 
 
 def _plain(item: ca.Function | MappedFunction) -> ca.Function:
     return item.function if isinstance(item, MappedFunction) else item
+
+
+def _name(item: ca.Function | MappedFunction) -> str:
+    return item.name if isinstance(item, MappedFunction) else item.name()
 
 
 def _final_flags(size: int, limit: int | None, quick: str | None, tiered: bool,
@@ -320,10 +352,9 @@ def _final_flags(size: int, limit: int | None, quick: str | None, tiered: bool,
 
 
 def _compile(functions: Sequence[ca.Function | MappedFunction], stem: str, cc: str,
-             limits: list[int | None],
-             recipes: Sequence[ca.Function | MappedFunction] | None = None,
+             limits: list[int | None], read_recipes: bool = True,
              ) -> tuple[list[ca.Function], tuple[Path, ...]]:
-    """``recipes``: the recipes to write (not read) for ``functions`` (plain ones)."""
+    """``read_recipes``: False to generate every source (and write the recipes)."""
     used = flags()
     tiered = "SITSTAND_CFLAGS" not in os.environ
     fast = (*FAST_FLAGS, *REQUIRED)
@@ -335,20 +366,20 @@ def _compile(functions: Sequence[ca.Function | MappedFunction], stem: str, cc: s
     jobs: list[tuple[subprocess.Popen[bytes], Path, Path]] = []
     recipe_files: list[Path | None] = []  # where a library came from a recipe alone
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
-        for k, (item, limit) in enumerate(zip(functions, limits, strict=True)):
-            f = _plain(item)
-            carrier = recipes[k] if recipes is not None else item
-            recipe = (_recipe_file(directory, stem, f.name(), carrier.recipe())
-                      if isinstance(carrier, MappedFunction) else None)
-            known = _recipe_source(recipe) if recipe is not None and recipes is None else None
+        for item, limit in zip(functions, limits, strict=True):
+            name = _name(item)
+            recipe = (_recipe_file(directory, stem, name, item.recipe())
+                      if isinstance(item, MappedFunction) else None)
+            known = _recipe_source(recipe) if recipe is not None and read_recipes else None
             if known is not None:  # the source's library, if it exists: no source needed
                 final = _final_flags(known[1], limit, quick, tiered, used, optimised)
-                library = _library(directory, stem, f.name(), known[0], final)
+                library = _library(directory, stem, name, known[0], final)
                 if library.exists():
                     libraries.append(library)
                     recipe_files.append(recipe)
                     continue
             recipe_files.append(None)
+            f = _plain(item)
             source = _source(f, tmp)
             digest = hashlib.sha256(source).hexdigest()
             if recipe is not None and known != (digest, len(source)):
@@ -389,27 +420,28 @@ def _compile(functions: Sequence[ca.Function | MappedFunction], stem: str, cc: s
             os.replace(out, library)
     loaded = []
     for item, found, recipe in zip(functions, libraries, recipe_files, strict=True):
-        f = _plain(item)
         if found is None:
-            loaded.append(f)
+            loaded.append(_plain(item))
             continue
-        if recipe is None:
-            loaded.append(ca.external(f.name(), str(found)))
+        name = _name(item)
+        if recipe is None or not isinstance(item, MappedFunction):
+            loaded.append(ca.external(name, str(found)))
             continue
-        try:  # a library found by its recipe alone: checked against the function
-            external = ca.external(f.name(), str(found))
-            same = _same_signature(external, f)
+        try:  # a library found by its recipe alone: checked against the map's signature
+            external = ca.external(name, str(found))
+            same = _has_signature(external, *item.signature())
         except RuntimeError:  # CasADi's: not this function's symbols
             same = False
         if not same:
             recipe.unlink(missing_ok=True)  # a file of sitstand's own cache
-            raise _StaleRecipe(f"{recipe.name}: not {f.name()}'s library")
+            raise _StaleRecipe(f"{recipe.name}: not {name}'s library")
         loaded.append(external)
     return loaded, tuple(awaited)
 
 
-def _same_signature(a: ca.Function, b: ca.Function) -> bool:
-    """The same inputs and outputs, shapes and sparsity (a recipe's safety check)."""
-    return (a.n_in() == b.n_in() and a.n_out() == b.n_out()
-            and all(a.sparsity_in(i) == b.sparsity_in(i) for i in range(a.n_in()))
-            and all(a.sparsity_out(i) == b.sparsity_out(i) for i in range(a.n_out())))
+def _has_signature(f: ca.Function, inputs: list[ca.Sparsity], outputs: list[ca.Sparsity]
+                   ) -> bool:
+    """``f`` has these inputs and outputs (shapes and sparsity: a recipe's check)."""
+    return (f.n_in() == len(inputs) and f.n_out() == len(outputs)
+            and all(f.sparsity_in(i) == sp for i, sp in enumerate(inputs))
+            and all(f.sparsity_out(i) == sp for i, sp in enumerate(outputs)))

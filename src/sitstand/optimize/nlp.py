@@ -1134,7 +1134,7 @@ def _derivatives(
                                    like=like.local if like is not None else None)
     asm = assembly(local, spline, free_T, n_y)
     maps = map_samples(local, asm)
-    per_sample: list[Any] = [m.function for m in maps]
+    per_sample: list[Any]
     counts = list(dict.fromkeys((N, problem.dense_samples,
                                  *([problem.report_samples] if problem.report_samples else []))))
     probes: dict[int, ca.Function] = {}
@@ -1153,9 +1153,11 @@ def _derivatives(
                      *([None] * len(probe_maps))]
         compiled_fns, awaited = compile_tracked([*maps, *probe_maps], "sitstand_nlp",
                                                 interpret)
-        per_sample = compiled_fns[: len(per_sample)]
-        probes = dict(zip(counts, compiled_fns[len(per_sample) :]))
+        per_sample = compiled_fns[: len(maps)]
+        probes = dict(zip(counts, compiled_fns[len(maps) :]))
         kernels = Kernels(local, tuple(per_sample))
+    else:  # CasADi's virtual machine evaluates the maps
+        per_sample = [m.function for m in maps]
     xi = ca.vertcat(ca.vec(C), T if free_T else ca.MX(0, 1), y)
     nlp_function, grad_f, jac_g, hess_l = structured_functions(
         local, per_sample, asm, X, P, xi, model.n_p, T if not free_T else ca.MX(1.0), s_pts,
