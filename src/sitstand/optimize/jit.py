@@ -209,9 +209,13 @@ def _recipe_source(path: Path) -> tuple[str, int] | None:
 
 
 def _write_recipe(path: Path, digest: str, size: int) -> None:
+    """Best effort: without it (a read-only cache) the next build generates the C."""
     partial = path.with_suffix(f".{os.getpid()}.tmp")
-    partial.write_text(f"{digest} {size}\n")
-    os.replace(partial, path)  # atomic: a parallel build reads the old file or the new
+    try:
+        partial.write_text(f"{digest} {size}\n")
+        os.replace(partial, path)  # atomic: a parallel build reads the old file or the new
+    except OSError:
+        partial.unlink(missing_ok=True)
 
 
 class _StaleRecipe(RuntimeError):
