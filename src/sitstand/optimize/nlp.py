@@ -712,7 +712,9 @@ def build(
             problem, for its full one): its compiled value, gradient, Hessian and
             probes are used as they are, and only the constraint Jacobian is built
             (:func:`_reusable` says when; otherwise it is ignored). The same functions,
-            so the same numbers bit for bit; the aided-spring full build ~0.45 → ~0.2 s.
+            so the same numbers bit for bit; the aided-spring's full build 0.42–0.49 →
+            0.17 s (0.07 s with the compiled-C cache's recipes, :mod:`sitstand.optimize.
+            jit`).
 
     Raises:
         InputError: unknown criterion, bad signals interface, unknown signal name, a

@@ -514,9 +514,9 @@ def prepare(
     (``Problem.left_out``) but still computes them, so both run the same compiled
     functions but for the constraint Jacobian, and the full problem's build takes the
     relaxed build's compiled functions as they are and builds that Jacobian alone
-    (``build``'s ``twin``: the aided-spring's full build 0.45–0.49 → 0.17 s). (With
-    strength rows the relaxed model has no strength margins, a model of its own: their
-    capacities are costly to evaluate.)
+    (``build``'s ``twin``: the aided-spring's full build 0.42–0.49 → 0.07 s with the
+    compiled-C cache's recipes). (With strength rows the relaxed model has no strength
+    margins, a model of its own: their capacities are costly to evaluate.)
 
     Args:
         ipopt_options: IPOPT options over the defaults (``nlp.DEFAULT_IPOPT``) for every
