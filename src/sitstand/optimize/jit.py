@@ -35,8 +35,8 @@ fused multiply-adds), so the numbers are the same; only the speed differs.
 A quick compiler, when installed, replaces both on a first build: the Tiny C Compiler
 (``tcc``, :data:`QUICK_COMPILER`) compiles the six-bar's 1.2 MB span Hessian in 0.04 s
 (gcc: 1.4 s at ``-O0``, 12 s at ``-Og``), and its code runs about as fast as gcc's
-``-O0``. Every function whose optimised library (the background tier's,
-:data:`OPTIMISED_FLAGS`) is not cached and whose source is larger than
+``-O0``. Every function whose optimised library (``-Og`` below :data:`TIERED_BYTES`, the
+background tier above) is not cached and whose source is larger than
 :data:`QUICK_ABOVE_BYTES` is then compiled by it at once, and gcc makes the optimised
 library in the background as above. It too computes the same operations in
 the same order: the same numbers bit for bit (tested). ``$SITSTAND_QUICK_CC`` names
@@ -77,17 +77,9 @@ import casadi as ca
 
 FLAGS = ("-Og",)
 FAST_FLAGS = ("-O0",)
-OPTIMISED_FLAGS = ("-O3", "-march=native", "-ffp-contract=off")
+OPTIMISED_FLAGS = ("-O2", "-march=native", "-ffp-contract=off")
 """The background tier: this CPU's instruction set (the six-bar's span Hessian evaluates
-in 130 µs against 172 µs at -Og), and ``-O3`` for the maps' loops over the samples.
-Measured on the aided-spring's functions, two rounds each, per call: the span Hessian
-83–108 against 92–115 µs at ``-O2`` (106–131 at -Og), the full problem's Jacobian
-0.35–0.51 against 0.56–0.59 ms (-Og 0.59), the same numbers bit for bit at all three.
-(The small sources, compiled at -Og at once, stay so: they would gain too, the probe
-over 1 991 samples 1.0–1.6 against 1.4–2.7 ms, but only by a second compilation of
-each, which docs/speed.md's "Every library at the optimised tier" rejected.) The
-background compilation takes about as long (the Hessian 17–51 s against 16–41 s, as busy
-as the machine was). No contraction to fused multiply-adds, and no fast-math: the numbers
+in 130 µs against 172 µs at -Og); no contraction to fused multiply-adds, so the numbers
 stay those of the other tiers. The library's name includes the CPU (see :func:`_cpu`)."""
 REQUIRED = ("-fPIC", "-shared", "-w")
 TIERED_BYTES = 400_000
@@ -357,7 +349,7 @@ def _final_flags(size: int, limit: int | None, quick: str | None, tiered: bool,
     the background tier's for a large source (or one that may be interpreted), else
     :func:`flags`."""
     if quick is not None and size > QUICK_ABOVE_BYTES:
-        return optimised  # compiled in the background anyway: at the optimised tier
+        return optimised if size > TIERED_BYTES else used
     if tiered and (size > TIERED_BYTES or (limit is not None and size > limit)):
         return optimised
     return used
