@@ -10,6 +10,8 @@ rewritten.
 
 from __future__ import annotations
 
+import warnings
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -95,7 +97,11 @@ def test_a_recipe_naming_a_library_of_another_signature_is_rewritten(cache) -> N
     generated.clear()
     with pytest.raises(RuntimeError):  # the x7 library's own name inside is kernel_x7
         jit._compile([_mapped()], "recipes", jit.compiler() or "cc", [None])
-    (fixed,), _ = jit.compile_tracked([_mapped()], "recipes")
+    assert not five.exists()  # the stale recipe is deleted
+    five.write_text(seven)  # planted again: compile_tracked recovers on its own
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no fallback to CasADi's virtual machine
+        (fixed,), _ = jit.compile_tracked([_mapped()], "recipes")
     assert generated == ["kernel_x5"]  # found out: generated and rewritten
     assert five.read_text() != seven
     for a, b in zip(_values(fixed), _values(_mapped().function)):

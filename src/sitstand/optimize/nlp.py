@@ -1130,7 +1130,7 @@ def _derivatives(
         G = Gm[model.imposed.tolist(), rows.chosen.tolist()]
         g = ca.vertcat(rows.head, ca.vec(G), ca.vec(Em), rows.tail)
         return ca.Function("nlp", [X, P], [f, g], ["x", "p"], ["f", "g"]), {}, {}, (), None
-    like = twin.kernels if twin is not None and twin.kernels is not None else None
+    like = twin.kernels if twin is not None else None  # (_reusable: jit, with kernels)
     local = local_sample_functions(model.function, spline, s_pts, n_y, model.n_p, free_T,
                                    np.asarray(model.weights, dtype=float), model.imposed,
                                    like=like.local if like is not None else None)
@@ -1142,7 +1142,7 @@ def _derivatives(
     probes: dict[int, ca.Function] = {}
     awaited: tuple[Path, ...] = ()
     kernels = None
-    if jit and twin is not None and like is not None:  # the twin's but the Jacobian
+    if twin is not None and like is not None:  # the twin's but the Jacobian
         (jacobian,), awaited = compile_tracked([maps[1]], "sitstand_nlp",
                                                [INTERPRET_JACOBIAN_BYTES])
         per_sample = [like.compiled[0], jacobian, *like.compiled[2:]]

@@ -385,17 +385,17 @@ def seeded_draw(sc: Scenario) -> dict[str, Any]:
     bounds (the co-design's values are what the device's starts explore), but with the
     pushing device (below) and on the hands on a support: motions at half that spread
     about the straight line, and on the hands the default start's hand-off time and hand
-    forces. There the uniform draws put the hands
-    out of the arms' reach for much of the rise: measured on the armrests' and the grab
-    bar's relaxed problems, 4 subjects each (the preset's and mass ±20 %, stature ±7 %),
-    8 starts, only 2–4 of 8 starts converged (the rest were abandoned) against 5–8 of 8
-    drawn this way, whose best optimum was the same in 5 of the 8 cases and lower in 3
-    (the armrests' preset 7 041.99 against 7 043.57, the grab bar's 10 456.99 against
-    10 537.22, and 13 272.84 against 13 363.53). With two other seeds on each preset: lower
-    in 2 of 4, the same in 1, higher in 1 (the grab bar's 10 537.22, where the uniform
-    draws found 10 456.99). A multistart stays a sample: 6–8 of 8 starts converged there,
-    2–4 before. The 8 starts took 6.3–13.7 s against 14.6–35.4 s on the armrests,
-    3.1–13.4 s against 8.3–16.6 s on the grab bar.
+    forces. There the uniform draws put the hands out of the arms' reach for much of the
+    rise: measured on the armrests' and the grab bar's relaxed problems, 4 subjects each
+    (the preset's and mass ±20 %, stature ±7 %), 8 starts, only 2–4 of 8 starts
+    converged (the rest were abandoned) against 5–8 of 8 drawn this way, whose best
+    optimum was the same in 5 of the 8 cases and lower in 3 (the armrests' preset
+    7 041.99 against 7 043.57, the grab bar's 10 456.99 against 10 537.22, and 13 272.84
+    against 13 363.53). With two other seeds on each preset: lower in 2 of 4, the same
+    in 1, higher in 1 (the grab bar's 10 537.22, where the uniform draws found
+    10 456.99). A multistart stays a sample: 6–8 of 8 starts converged there, 2–4
+    before. The 8 starts took 6.3–13.7 s against 14.6–35.4 s on the armrests, 3.1–13.4 s
+    against 8.3–16.6 s on the grab bar.
     Either half alone did less: half the spread with random hand forces (the grab bar's
     preset) solved 5 of 8, best 10 537.22; the default hand forces with the full spread
     (the armrests' preset) 4 of 8, best 7 041.99, in 14.9 s.
