@@ -14,6 +14,13 @@ ratio adds is each worker's first case (its builds, 1.0–1.8 s a worker on the
 aided-spring sweep) and the two cores' contention; "the first cases left out" gives the
 steady state.
 
+The warm-started sweeps (``warm_start = true``: each case re-solved from its
+representative's prediction, docs/sweeps.md) run the same cases as the cold ones beside
+them; "objective against the cold sweep" is the largest relative difference of a case's
+objective between the two, and "statuses other than the cold sweep's" counts the cases
+whose status differs. A warm sweep's in-process figure leaves out the representative
+(its prediction is the worker's start-up, as the build is).
+
 Targets (issue 8): unaided ≥ 20 cases/s on 2 cores (aim 40), aided ≥ 4 cases/s,
 1,000 unaided cases in under a minute. Issue 14: unaided 8 starts ≥ 40 cases/s,
 aided-spring 1 start ≥ 25 cases/s, per-case cost ≤ 1.2× in-process.
@@ -27,7 +34,9 @@ import time
 import tomllib
 from pathlib import Path
 
-from sitstand.batch.cases import expand
+import pyarrow.parquet as pq
+
+from sitstand.batch.cases import expand, warm_cases
 from sitstand.batch.run import default_workers, representatives, run_sweep, solve_case
 from sitstand.batch.spec import parse_spec
 from sitstand.batch.store import read_journal
@@ -51,10 +60,12 @@ values = ["male", "female"]
 """
 
 
-def _spec(scenario: str, cases: int, starts: int):
+def _spec(scenario: str, cases: int, starts: int, warm: bool = False):
     # the spring device cannot reach its ground point from the tallest standing poses
     height_max = 1.85 if scenario.startswith("aided") else 1.95
     text = SPEC.format(scenario=scenario, cases=cases, starts=starts, height_max=height_max)
+    if warm:
+        text = "warm_start = true\n" + text
     return parse_spec(tomllib.loads(text), source=f"bench-{scenario}.toml", text=text)
 
 
@@ -62,26 +73,43 @@ def _single(spec, rows: dict, count: int) -> tuple[float, float]:
     """(mean in-process seconds, median of in-worker / in-process) over ``count`` cases
     of the sweep, evenly spaced, each solved with the sweep's representative."""
     expansion = expand(spec)
-    cases, reps = expansion.cases, representatives(expansion.cases)
+    warm = spec.warm_start
+    cases, reps = expansion.cases, representatives(expansion.cases, central=warm)
+    if warm:
+        cases = warm_cases(cases, reps)
     cache: dict = {}
-    solve_case(reps[0], cache=cache)  # build
+    solve_case(reps[0], cache=cache, warm=warm)  # build (and the representative's rise)
     step = max(1, len(cases) // count)
     times, ratios = [], []
-    for c, rep in list(zip(cases, reps))[::step][:count]:
+    chosen = [(c, rep) for c, rep in zip(cases, reps) if not (warm and c.scenario is rep)]
+    for c, rep in chosen[::step][:count]:
         t = time.perf_counter()
-        solve_case(c.scenario, representative=rep, cache=cache)
+        solve_case(c.scenario, representative=rep, cache=cache, warm=warm)
         times.append(time.perf_counter() - t)
         ratios.append(rows[c.case_id]["seconds"] / times[-1])
     return statistics.mean(times), statistics.median(ratios)
 
 
 def _sweep(spec, cases: int, workers: int):
-    """(report, journal rows, median seconds of a case inside a worker)."""
+    """(report, journal rows, median seconds of a case inside a worker, the results
+    table's columns)."""
     with tempfile.TemporaryDirectory() as tmp:
         report = run_sweep(spec, Path(tmp) / "out", workers=workers, progress=False)
         rows, _, _ = read_journal(Path(tmp) / "out" / "journal.jsonl")
+        table = pq.read_table(Path(tmp) / "out" / "results.parquet").to_pydict()
     assert report.ran == cases, report
-    return report, rows, statistics.median(r["seconds"] for r in rows.values())
+    return report, rows, statistics.median(r["seconds"] for r in rows.values()), table
+
+
+def _against(table: dict, cold: dict) -> tuple[float, int]:
+    """(largest relative objective difference, statuses that differ), case by case."""
+    worst, differ = 0.0, 0
+    for a, b, sa, sb in zip(table["solver.objective"], cold["solver.objective"],
+                            table["status"], cold["status"], strict=True):
+        differ += sa != sb
+        if a is not None and b is not None:
+            worst = max(worst, abs(a - b) / abs(b))
+    return worst, differ
 
 
 def _after_first(rows: dict) -> tuple[float, float]:
@@ -102,17 +130,26 @@ def _after_first(rows: dict) -> tuple[float, float]:
 def run() -> list[tuple[str, float, str]]:
     workers = min(2, default_workers())
     rows: list[tuple[str, float, str]] = [("workers (LocalCluster processes)", workers, "")]
-    for scenario, starts, cases in (
-        ("unaided", 1, 1000),
-        ("unaided", 8, 200),
-        ("aided-spring", 1, 30),
+    colds: dict[tuple[str, int, int], dict] = {}
+    for scenario, starts, cases, warm in (
+        ("unaided", 1, 1000, False),
+        ("unaided", 8, 200, False),
+        ("aided-spring", 1, 30, False),
+        ("unaided", 8, 200, True),
+        ("aided-spring", 1, 30, True),
+        ("aided-spring", 1, 100, True),
     ):
-        spec = _spec(scenario, cases, starts)
-        r, journal, in_worker = _sweep(spec, cases, workers)
-        single, same = _single(spec, journal, count=5 if scenario != "unaided" else 20)
+        spec = _spec(scenario, cases, starts, warm)
+        r, journal, in_worker, table = _sweep(spec, cases, workers)
+        # (a warm sweep's cases are answered by the SQP or by a cold solve: 20 of them)
+        single, same = _single(spec, journal, count=20 if warm or scenario == "unaided" else 5)
         per_case = workers * r.compute_s / cases
         steady, starting = _after_first(journal)
         tag = f"{scenario}, {starts} start{'s' if starts > 1 else ''}"
+        if warm:
+            tag = f"warm {tag}"
+        else:
+            colds[(scenario, starts, cases)] = table
         rows += [
             (f"{tag}: {cases} cases, total wall (incl. cluster start)", r.elapsed_s, "s"),
             (f"{tag}: cases/s, all overhead included", cases / r.elapsed_s, "1/s"),
@@ -126,6 +163,11 @@ def run() -> list[tuple[str, float, str]]:
             (f"{tag}: per-case cost / in-process, the first cases left out", steady / single,
              "x"),
         ]
+        cold = colds.get((scenario, starts, cases)) if warm else None
+        if cold is not None:
+            worst, differ = _against(table, cold)
+            rows += [(f"{tag}: objective against the cold sweep (largest, relative)", worst, ""),
+                     (f"{tag}: statuses other than the cold sweep's", differ, "cases")]
         if scenario == "unaided" and starts == 1:
             rows.append(
                 (f"{tag}: 1000 cases in (target < 60 s)", r.elapsed_s * 1000 / cases, "s")

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sitstand.batch.cases import case_id, expand
+from sitstand.batch.cases import case_id, expand, warm_cases
+from sitstand.batch.run import representatives
 from sitstand.batch.spec import KEYS, load_spec, parse_spec
 from sitstand.errors import InputError
 from sitstand.scenarios.scenario import load_scenario
@@ -211,6 +212,8 @@ def test_bad_top_level_is_refused():
         ('scenario = "unaided"\ncolour = 1\n[[vary]]\nkey = "seed"\nvalues = [1]', "colour"),
         ('scenario = "unaided"\ncases = 3\n[[vary]]\nkey = "seed"\nvalues = [1, 2]', "cases"),
         ('scenario = "unaided"\n[set]\nstarts = 0\n[[vary]]\nkey = "seed"\nvalues = [1]', "starts"),
+        ('scenario = "unaided"\nwarm_start = "yes"\n[[vary]]\nkey = "seed"\nvalues = [1]',
+         "warm_start: must be true or false"),
     ]:
         with pytest.raises(InputError, match=word):
             spec_of(text)
@@ -277,3 +280,39 @@ def test_every_registered_key_changes_the_scenario():
         )
         (case,) = expand(spec_of(text)).cases
         assert case_id(case.scenario) != case_id(base), key
+
+
+def test_warm_case_ids_name_the_representative_too():
+    cold = spec_of(BASE)
+    warm = spec_of("warm_start = true\n" + BASE)
+    assert not cold.warm_start and warm.warm_start
+    cases = expand(warm).cases
+    # the same scenarios: the ids change in a run (run_sweep), not in the expansion
+    assert [c.case_id for c in cases] == [c.case_id for c in expand(cold).cases]
+    reps = representatives(cases)
+    ids = [c.case_id for c in warm_cases(cases, reps)]
+    assert len(set(ids)) == len(ids)
+    assert not set(ids) & {c.case_id for c in cases}  # a cold journal is not resumed
+    assert ids == [c.case_id for c in warm_cases(cases, reps)]  # a content hash
+    # another representative, another id for the same scenario
+    other = warm_cases(cases, [cases[1].scenario] * len(cases))
+    assert [c.case_id for c in other][2:] != ids[2:]
+    assert [case_id(c.scenario) for c in other] == [c.case_id for c in cases]
+
+
+def test_a_warm_sweeps_representative_is_its_central_case():
+    grid = spec_of("""
+scenario = "unaided"
+[[vary]]
+key = "subject.mass_kg"
+range = [50.0, 110.0]
+steps = 5
+[[vary]]
+key = "subject.sex"
+values = ["male", "female"]
+""")
+    cases = expand(grid).cases  # mass slowest: 50 50 65 65 80 80 ...
+    assert {r.subject.mass_kg for r in representatives(cases)} == {50.0}
+    central = representatives(cases, central=True)
+    assert {case_id(r) for r in central} == {cases[4].case_id}  # 80 kg, male: the first
+    assert central[0].subject.mass_kg == 80.0 and central[0].subject.sex == "male"

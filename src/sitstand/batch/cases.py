@@ -15,7 +15,8 @@ of the crossed keys (``cross = true``), the crossed keys varying fastest.
 ``source_text`` excluded) — not of its index or
 of how it was sampled. Two sweeps that reach the same scenario share the case; a case
 that appears twice within one sweep (e.g. a hypercube over lists only) is run once and
-kept at its first index.
+kept at its first index. In a sweep with ``warm_start`` a case's result depends on the
+representative it starts from too, and its id says so (:func:`warm_cases`).
 """
 
 from __future__ import annotations
@@ -121,6 +122,19 @@ def _from_unit(v: Vary, u: float) -> Any:
     if KEYS[v.key].kind == "int":
         return int(min(low + math.floor(u * (high - low + 1)), high))
     return low + u * (high - low)
+
+
+def warm_cases(cases: tuple[Case, ...], representatives: list[Scenario]) -> tuple[Case, ...]:
+    """The cases of a warm-started sweep: each ``case_id`` is the hash of the case's own id
+    and its representative's (the first case of its structure, which it is re-solved
+    from), so that no row of a cold sweep, or of another representative, is taken for
+    one of these (the journal resumes by id)."""
+    out = []
+    for case, rep in zip(cases, representatives, strict=True):
+        text = f"{HASH_VERSION}:warm:{case.case_id}:{case_id(rep)}"
+        warm_id = hashlib.sha256(text.encode()).hexdigest()[:16]
+        out.append(dataclasses.replace(case, case_id=warm_id))
+    return tuple(out)
 
 
 def case_id(scenario: Scenario) -> str:

@@ -10,9 +10,29 @@ process per core, one thread each), or to an existing scheduler (``tcp://host:po
 (:func:`structure_key`); a case of a known structure is only a re-solve with its own
 numbers (subject, boundary values, capacities, ground point: NLP parameters). Each
 structure's predictor is built from one *representative* scenario — the sweep's first
-case of that structure — whichever case a worker meets first, so that the numbers of a
-case never depend on which worker ran it or what it ran before: the same spec and seed
-give the same rows bit for bit with 1, 2 or 20 workers, and run one by one.
+case of that structure (a warm-started sweep's: its central case, below) — whichever
+case a worker meets first, so that the numbers of a case never depend on which worker
+ran it or what it ran before: the same spec and seed give the same rows bit for bit
+with 1, 2 or 20 workers, and run one by one.
+
+**Warm starts** (the sweep file's ``warm_start = true``). Each structure's
+representative is then its central case (:func:`representatives`). A worker first
+predicts it as any case (its own starts), then re-solves every other case of that
+structure from it (:meth:`~sitstand.scenarios.predict.Predictor.resolve`: the dense SQP
+from the representative's solution, primal and dual; where it does not converge, the
+scenario's cold method from the representative's motion). A case then costs one warm
+solve instead of its starts' cold solves, and follows the representative's local
+optimum. Measured on the aided-spring population sweep of ``make bench`` (mass
+50–110 kg, stature 1.5–1.85 m, either sex; 30 cases), every warm row had the cold
+row's status and objective within 1.5e-8. The multistart explores each case, the warm
+start tracks one optimum (the co-design has several): the cases' ``starts`` then count
+for the representative alone. The rows are again independent of the workers and of the
+order of the cases: every worker predicts the same representative the same way, and a
+case's ``case_id`` names its representative as well
+(:func:`~sitstand.batch.cases.warm_cases`), so that a cold sweep's journal is never
+resumed into a warm one. A row says which case it started from (``solver.warm_from``,
+the representative's own ``case_id``; empty for the representative, and where the
+representative's solve failed the case is predicted cold).
 
 **Rows.** Each case becomes one row: ``case_index``, ``case_id``, ``status`` (the
 prediction's: ``solved``, ``acceptable``, ``physically_invalid`` (solved, but a validity
@@ -44,7 +64,7 @@ from typing import Any
 
 import pyarrow as pa
 
-from sitstand.batch.cases import Case, expand
+from sitstand.batch.cases import Case, case_id, expand, warm_cases
 from sitstand.batch.spec import SweepSpec
 from sitstand.batch.store import Journal, write_table
 from sitstand.errors import InputError
@@ -117,7 +137,8 @@ def _predictors() -> dict[Any, Any]:
 
 
 def solve_case(
-    scenario: Scenario, representative: Scenario | None = None, cache: dict[Any, Any] | None = None
+    scenario: Scenario, representative: Scenario | None = None,
+    cache: dict[Any, Any] | None = None, warm: bool = False,
 ) -> dict[str, Any]:
     """Predict one case; the row's status, feasibility, reason and flattened metrics.
 
@@ -125,31 +146,40 @@ def solve_case(
         scenario: the case.
         representative: the scenario to build the problem from (default: ``scenario``);
             the sweep passes its first case of the same structure.
-        cache: structure key -> Predictor (default: this thread's cache); pass ``{}``
-            to build afresh.
+        cache: structure key -> Predictor (and, with ``warm``, the representative's
+            prediction; default: this thread's cache); pass ``{}`` to build afresh.
+        warm: re-solve the case from the representative's prediction (see the module
+            docstring, "Warm starts").
 
     Never raises for a case that fails: the row says ``status = "error"`` and why.
     """
     cache = _predictors() if cache is None else cache
     rep = representative or scenario
     start = time.perf_counter()
+    warm_from = None
     try:
         key = structure_key(rep)
         predictor = cache.get(key)
         if predictor is None:
             predictor = cache[key] = predict_module.prepare(rep)
         try:
-            prediction = predictor.predict(scenario, processes=1)
+            if warm:
+                prediction, warm_from = _warm_prediction(predictor, scenario, rep, key, cache)
+            else:
+                prediction = predictor.predict(scenario, processes=1)
         except InputError as exc:
             if "rebuild" not in str(exc):
                 raise
             # A value the built problem holds as structure (e.g. an exact zero): build
             # this case's own problem; deterministic all the same.
             prediction = predict_module.prepare(scenario).predict(processes=1)
+            warm_from = None
         summary = prediction.summary
         status = str(summary["status"])
         kept = {k: v for k, v in summary.items() if k not in LEFT_OUT}
         metrics = {k: v for k, v in flatten(kept).items() if k not in TIMING_KEYS}
+        if warm:
+            metrics["solver.warm_from"] = warm_from or ""
         feasible = status in SUCCESS
         if status == "physically_invalid":
             reason = f"physically invalid: {summary['first_failed_check']}"
@@ -168,8 +198,27 @@ def solve_case(
     }
 
 
-def solve_chunk(chunk: list[tuple[str, Scenario, Scenario]]) -> list[dict[str, Any]]:
-    """Worker task: solve (case_id, scenario, representative) triples, rows in order."""
+def _warm_prediction(predictor: Any, scenario: Scenario, rep: Scenario, key: Any,
+                     cache: dict[Any, Any]) -> tuple[Any, str | None]:
+    """The case's prediction re-solved from its representative's, and the representative's
+    ``case_id`` (None: the case is the representative, or the representative's solve
+    failed and the case is predicted cold). The representative is predicted once per
+    cache, the first time a case of its structure comes."""
+    held = cache.get(("warm", key))
+    if held is None:
+        held = cache[("warm", key)] = (case_id(rep), predictor.predict(rep, processes=1))
+    rep_id, previous = held
+    if case_id(scenario) == rep_id:
+        return previous, None
+    if not previous.best.success:  # no optimum to start from
+        return predictor.predict(scenario, processes=1), None
+    return predictor.resolve(scenario, previous), rep_id
+
+
+def solve_chunk(chunk: list[tuple[str, Scenario, Scenario]], warm: bool = False
+                ) -> list[dict[str, Any]]:
+    """Worker task: solve (case_id, scenario, representative) triples, rows in order
+    (``warm``: see :func:`solve_case`)."""
     try:
         from distributed import get_worker
 
@@ -178,7 +227,7 @@ def solve_chunk(chunk: list[tuple[str, Scenario, Scenario]]) -> list[dict[str, A
         worker = ""
     out = []
     for cid, scenario, rep in chunk:
-        row = solve_case(scenario, rep)
+        row = solve_case(scenario, rep, warm=warm)
         row["case_id"] = cid
         row["worker"] = worker
         out.append(row)
@@ -209,14 +258,49 @@ def _one_line(exc: BaseException) -> str:
 # --- the client side ------------------------------------------------------------------
 
 
-def representatives(cases: tuple[Case, ...]) -> list[Scenario]:
-    """For each case, the sweep's first case of the same structure (its scenario)."""
-    first: dict[Any, Scenario] = {}
-    out = []
-    for c in cases:
-        key = structure_key(c.scenario)
-        out.append(first.setdefault(key, c.scenario))
-    return out
+def representatives(cases: tuple[Case, ...], central: bool = False) -> list[Scenario]:
+    """For each case, the representative of its structure (its scenario): the sweep's
+    first case of that structure, or with ``central`` (warm-started sweeps) the one
+    whose varied numbers lie nearest the middle of its structure's cases.
+
+    Nearest: the least sum of squares of each varied number's distance from its median
+    over the structure's cases, over their range (keys that are not numbers, or do not
+    vary within the structure, count for nothing); the first such case on a tie. A warm
+    start covers the cases around its representative: on the aided-spring population
+    sweep (mass 50–110 kg, stature 1.5–1.85 m), from the first case (1.52 m) the SQP
+    answered 70 of 100 cases and the others fell back to a cold solve (0.25–0.8 s: the
+    tall ones); from the central case (77.7 kg, 1.67 m) it answered 58 of 60 (median
+    37 ms).
+    """
+    groups: dict[Any, list[Case]] = {}
+    keys = [structure_key(c.scenario) for c in cases]
+    for key, c in zip(keys, cases):
+        groups.setdefault(key, []).append(c)
+    chosen = {key: (_central(group) if central else group[0]).scenario
+              for key, group in groups.items()}
+    return [chosen[key] for key in keys]
+
+
+def _central(group: list[Case]) -> Case:
+    """The case of ``group`` nearest the middle of its varied numbers (see
+    :func:`representatives`)."""
+    def number(v: Any) -> float | None:
+        return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+    names = sorted({k for c in group for k, v in c.values.items() if number(v) is not None})
+    distance = [0.0] * len(group)
+    for name in names:
+        values = [number(c.values.get(name)) for c in group]
+        known = sorted(v for v in values if v is not None)
+        span = known[-1] - known[0]
+        if span <= 0:
+            continue
+        n = len(known)
+        median = 0.5 * (known[(n - 1) // 2] + known[n // 2])
+        for i, v in enumerate(values):
+            if v is not None:
+                distance[i] += ((v - median) / span) ** 2
+    return group[min(range(len(group)), key=lambda i: (distance[i], i))]
 
 
 def run_sweep(
@@ -264,7 +348,9 @@ def run_sweep(
         raise InputError(f"--chunk: must be >= 1, got {chunk}")
     expansion = expand(spec)
     cases = expansion.cases
-    reps = representatives(cases)
+    reps = representatives(cases, central=spec.warm_start)
+    if spec.warm_start:
+        cases = warm_cases(cases, reps)
     # new, empty or a sweep's; writable; a new one is removed again if nothing finished
     with sweep_folder(out) as folder, Journal(folder) as journal:
         write_marker(folder, "sweep", list(SWEEP_FILES))
@@ -281,6 +367,7 @@ def run_sweep(
                     "set": spec.set,
                     "normal_torque_Nm": spec.normal_torque_Nm,
                     "normal_torque_Nm_per_kg": spec.normal_torque_Nm_per_kg,
+                    "warm_start": spec.warm_start,
                 },
                 indent=2,
             )
@@ -294,9 +381,8 @@ def run_sweep(
         if pending:
             with _client(scheduler, workers) as client:
                 used = len(client.scheduler_info().get("workers", {}))
-                compute_s = _dispatch(
-                    client, pending, journal, cases, chunk, used, progress, on_progress
-                )
+                compute_s = _dispatch(client, pending, journal, cases, chunk, used, progress,
+                                      on_progress, spec.warm_start)
         rows = journal.rows
         table = results_table(cases, rows, spec.varied_keys)
         paths = write_table(folder, table, csv=csv)
@@ -324,6 +410,7 @@ def _dispatch(
     workers: int,
     progress: bool,
     on_progress: Callable[[int, int, int], None] | None,
+    warm: bool = False,
 ) -> float:
     from distributed import as_completed
 
@@ -340,6 +427,7 @@ def _dispatch(
         client.submit(
             solve_chunk,
             [(c.case_id, c.scenario, rep) for c, rep in part],
+            warm,
             key=f"sitstand-case-{part[0][0].case_id}-{len(part)}",
             pure=False,
             retries=1,

@@ -7,6 +7,7 @@ keys to vary::
     sampling = "latin-hypercube"    # or "grid"
     cases = 20                      # latin-hypercube: how many samples
     seed = 7                        # seed of the sampling (not the multistart's)
+    warm_start = false              # true: each case re-solved from its representative
 
     [set]                           # fixed for every case (optional)
     starts = 2
@@ -82,6 +83,7 @@ TOP = {
     "vary",
     "normal_torque_Nm",
     "normal_torque_Nm_per_kg",
+    "warm_start",
 }
 VARY_KEYS = {"key", "range", "values", "steps", "cross"}
 
@@ -205,6 +207,9 @@ class SweepSpec:
             ``limits.torque_fraction.*`` keys.
         bases: scenario reference -> its tables and parsed scenario.
         text: the file's text (kept with the results).
+        warm_start: each case is re-solved from its representative's prediction
+            (:meth:`~sitstand.scenarios.predict.Predictor.resolve`) instead of predicted
+            from its own starts (:mod:`sitstand.batch.run`).
     """
 
     source: str
@@ -218,6 +223,7 @@ class SweepSpec:
     normal_torque_Nm_per_kg: dict[str, float] = field(default_factory=dict)
     bases: dict[str, BaseScenario] = field(default_factory=dict)
     text: str = ""
+    warm_start: bool = False
 
     @property
     def varied_keys(self) -> tuple[str, ...]:
@@ -253,6 +259,9 @@ def parse_spec(
     if sampling not in SAMPLINGS:
         raise InputError(f"{s}: sampling: must be 'grid' or 'latin-hypercube', got {sampling!r}")
     seed = inputs.integer(data.get("seed", 0), f"{s}: seed", 0, 2**32 - 1)
+    warm_start = data.get("warm_start", False)
+    if not isinstance(warm_start, bool):
+        raise InputError(f"{s}: warm_start: must be true or false, got {warm_start!r}")
     cases = data.get("cases")
     if sampling == "latin-hypercube":
         if isinstance(cases, bool) or not isinstance(cases, int) or cases < 1:
@@ -315,6 +324,7 @@ def parse_spec(
         normal_torque_Nm_per_kg=normal["normal_torque_Nm_per_kg"],
         bases=bases,
         text=text,
+        warm_start=warm_start,
     )
     if not any(b.scenario.model == "human-device" for b in bases.values()):
         for key in [*fixed, *(v.key for v in vary)]:

@@ -1,0 +1,109 @@
+"""Warm-started sweeps (``warm_start = true``): every case re-solved from its
+representative's prediction, the rows independent of the workers and of the order of
+the cases, at the optimum of each case's own cold prediction."""
+
+from __future__ import annotations
+
+import tomllib
+
+import pyarrow.parquet as pq
+
+from sitstand.batch.cases import case_id, expand
+from sitstand.batch.run import representatives, run_sweep, solve_case
+from sitstand.batch.spec import parse_spec
+
+SPEC = """
+{warm}
+scenario = "{scenario}"
+sampling = "latin-hypercube"
+cases = {cases}
+seed = 3
+[[vary]]
+key = "subject.mass_kg"
+range = [55.0, 100.0]
+[[vary]]
+key = "subject.height_m"
+range = [1.55, {height_max}]
+[[vary]]
+key = "subject.sex"
+values = ["male", "female"]
+"""
+
+
+def spec(scenario: str, cases: int, warm: bool = True):
+    text = SPEC.format(warm="warm_start = true" if warm else "", scenario=scenario,
+                       cases=cases, height_max=1.8 if scenario.startswith("aided") else 1.9)
+    return parse_spec(tomllib.loads(text), source="warm.toml", text=text)
+
+
+def rows(cases, warm: bool, order=None) -> dict[str, dict]:
+    """Each case's row, solved in ``order`` (indices) on one fresh cache."""
+    reps = representatives(cases, central=warm)
+    cache: dict = {}
+    out = {}
+    for k in order if order is not None else range(len(cases)):
+        out[cases[k].case_id] = solve_case(cases[k].scenario, reps[k], cache=cache, warm=warm)
+    return out
+
+
+def relative(a: float, b: float) -> float:
+    return abs(a - b) / abs(b)
+
+
+def test_warm_rows_follow_the_representative_whatever_the_order():
+    cases = expand(spec("unaided", 5)).cases
+    rep_id = case_id(representatives(cases, central=True)[0])
+    (central,) = [c for c in cases if c.case_id == rep_id]
+    forward = rows(cases, warm=True)
+    backward = rows(cases, warm=True, order=range(len(cases) - 1, -1, -1))
+    for c in cases:
+        assert forward[c.case_id]["metrics"] == backward[c.case_id]["metrics"]  # bit for bit
+    # the representative is its own prediction; every other case starts from it
+    assert forward[rep_id]["metrics"]["solver.warm_from"] == ""
+    for c in cases:
+        if c is central:
+            continue
+        row = forward[c.case_id]
+        assert row["metrics"]["solver.warm_from"] == rep_id
+        assert row["metrics"]["solver.starts"] == 1
+    # at each case's own cold optimum (the unaided rise has one)
+    cold = rows(cases, warm=False)
+    for c in cases:
+        w, k = forward[c.case_id], cold[c.case_id]
+        assert w["status"] == k["status"] == "solved"
+        assert relative(w["metrics"]["solver.objective"], k["metrics"]["solver.objective"]) < 1e-6
+        assert "solver.warm_from" not in k["metrics"]
+
+
+def test_warm_spring_cases_reach_their_cold_optimum():
+    """Measured on 100 cases of the aided-spring population sweep (docs/sweeps.md): the
+    warm rows' objectives within 8.4e-9 of the cold rows', the same statuses."""
+    cases = expand(spec("aided-spring", 4)).cases
+    warm = rows(cases, warm=True)
+    cold = rows(cases, warm=False)
+    for c in cases:
+        w, k = warm[c.case_id], cold[c.case_id]
+        assert w["status"] == k["status"], (w["reason"], k["reason"])
+        assert w["feasible"]
+        assert relative(w["metrics"]["solver.objective"], k["metrics"]["solver.objective"]) < 1e-6
+        assert relative(w["metrics"]["peak_abs_torque_Nm.knee"],
+                        k["metrics"]["peak_abs_torque_Nm.knee"]) < 1e-4
+    assert sum(warm[c.case_id]["metrics"]["solver.method"] == "sqp" for c in cases) >= 2
+
+
+def test_warm_sweep_on_two_workers_equals_one_and_takes_nothing_from_a_cold_journal(tmp_path):
+    warm = spec("unaided", 8)
+    two = run_sweep(warm, tmp_path / "two", workers=2, progress=False, chunk=2)
+    one = run_sweep(warm, tmp_path / "one", workers=1, progress=False, chunk=5)
+    assert two.ran == one.ran == 8
+    a = (tmp_path / "two" / "results.parquet").read_bytes()
+    assert a == (tmp_path / "one" / "results.parquet").read_bytes()
+    table = pq.read_table(tmp_path / "two" / "results.parquet").to_pydict()
+    assert table["solver.warm_from"].count("") == 1
+    # A cold sweep's journal holds other rows: the same folder run warm solves every case.
+    cold = run_sweep(spec("unaided", 8, warm=False), tmp_path / "mixed", workers=1,
+                     progress=False)
+    assert cold.ran == 8
+    again = run_sweep(warm, tmp_path / "mixed", workers=1, progress=False)
+    assert again.ran == 8 and again.skipped == 0
+    assert (tmp_path / "mixed" / "results.parquet").read_bytes() == a
