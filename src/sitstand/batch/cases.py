@@ -126,9 +126,9 @@ def _from_unit(v: Vary, u: float) -> Any:
 
 def warm_cases(cases: tuple[Case, ...], representatives: list[Scenario]) -> tuple[Case, ...]:
     """The cases of a warm-started sweep: each ``case_id`` is the hash of the case's own id
-    and its representative's (the first case of its structure, which it is re-solved
-    from), so that no row of a cold sweep, or of another representative, is taken for
-    one of these (the journal resumes by id)."""
+    and its representative's (the case of its structure that it is re-solved from,
+    :func:`sitstand.batch.run.representatives`), so that no row of a cold sweep, or of
+    another representative, is taken for one of these (the journal resumes by id)."""
     out = []
     for case, rep in zip(cases, representatives, strict=True):
         text = f"{HASH_VERSION}:warm:{case.case_id}:{case_id(rep)}"
