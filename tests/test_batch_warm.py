@@ -9,6 +9,7 @@ import tomllib
 import pyarrow.parquet as pq
 
 from sitstand.batch.cases import case_id, expand
+from sitstand.batch.report import write_report
 from sitstand.batch.run import representatives, run_sweep, solve_case
 from sitstand.batch.spec import parse_spec
 
@@ -100,6 +101,9 @@ def test_warm_sweep_on_two_workers_equals_one_and_takes_nothing_from_a_cold_jour
     assert a == (tmp_path / "one" / "results.parquet").read_bytes()
     table = pq.read_table(tmp_path / "two" / "results.parquet").to_pydict()
     assert table["solver.warm_from"].count("") == 1
+    write_report(tmp_path / "two")
+    text = (tmp_path / "two" / "report" / "report.md").read_text()
+    assert "7 of 8 cases were re-solved from their structure's central case" in text
     # A cold sweep's journal holds other rows: the same folder run warm solves every case.
     cold = run_sweep(spec("unaided", 8, warm=False), tmp_path / "mixed", workers=1,
                      progress=False)
