@@ -24,7 +24,7 @@ scenario's cold method from the representative's motion). A case then costs one 
 solve instead of its starts' cold solves, and follows the representative's local
 optimum. Measured on the aided-spring population sweep of ``make bench`` (mass
 50–110 kg, stature 1.5–1.85 m, either sex; 30 cases), every warm row had the cold
-row's status and objective within 1.5e-8. The multistart explores each case, the warm
+row's status and objective within 1.4e-8. The multistart explores each case, the warm
 start tracks one optimum (the co-design has several): the cases' ``starts`` then count
 for the representative alone. The rows are again independent of the workers and of the
 order of the cases: every worker predicts the same representative the same way, and a
@@ -267,10 +267,10 @@ def representatives(cases: tuple[Case, ...], central: bool = False) -> list[Scen
     over the structure's cases, over their range (keys that are not numbers, or do not
     vary within the structure, count for nothing); the first such case on a tie. A warm
     start covers the cases around its representative: on the aided-spring population
-    sweep (mass 50–110 kg, stature 1.5–1.85 m), from the first case (1.52 m) the SQP
-    answered 70 of 100 cases and the others fell back to a cold solve (0.25–0.8 s: the
-    tall ones); from the central case (77.7 kg, 1.67 m) it answered 58 of 60 (median
-    37 ms).
+    sweep (mass 50–110 kg, stature 1.5–1.85 m; 100 cases), from the first case (1.52 m)
+    the SQP answered 69 of the other 99 and the others fell back to a cold solve
+    (0.25–0.8 s: the tall ones); from the central case (77.7 kg, 1.67 m) it answered 58
+    of 60 (median 37 ms).
     """
     groups: dict[Any, list[Case]] = {}
     keys = [structure_key(c.scenario) for c in cases]
