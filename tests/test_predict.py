@@ -221,3 +221,20 @@ def test_the_unaided_rise_is_one_more_start_for_the_co_design() -> None:
     relaxed = built.relaxed._solve_all(spring.scenario, _numbers(spring.scenario), 1, 1,
                                        [("the unaided motion", _motion(unaided.best))])
     assert relaxed[1].success and relaxed[1].objective <= relaxed[0].objective * (1 + 1e-6)
+
+
+def test_a_rise_infeasible_without_the_contact_rows_is_not_solved_again_with_them() -> None:
+    """A spring twice as stiff as the co-design's at a near ground point cannot be
+    used (every start of the relaxed problem ends infeasible, IPOPT's verdict): the full
+    problem, whose feasible set lies inside the relaxed one's, is not built or solved
+    (on the design sweep's 40 such cases it ended infeasible too, as long again)."""
+    spring = load_scenario("aided-spring")
+    stiff = replace(spring.device, ground_x_range_m=None, ground_x_m=0.15,
+                    stiffness_N_m=1554.0)
+    built = prepare(replace(spring, device=stiff))
+    p = built.predict(starts=1, processes=1)
+    assert p.status == "infeasible" and not p.success
+    assert p.best.return_status == "Infeasible_Problem_Detected"
+    assert "the full problem was not solved" in p.summary["solver"]["message"]
+    assert p.summary["solver"]["feet_contact_rows"] == "relaxed"
+    assert built._compiled is None  # never built: only the relaxed problem was

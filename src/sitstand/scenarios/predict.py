@@ -72,7 +72,9 @@ class Predictor:
     best ``RELAXED_OPTIMA`` distinct optima (every start, the named motions' too, went
     through the relaxed problem first). The summary's ``solver.feet_contact_rows`` says
     which: ``"relaxed"`` (inactive, verified), ``"imposed"`` or ``"none"`` (pinned
-    feet).
+    feet). Where IPOPT found the relaxed problem infeasible from every start, so is the
+    full one, and it is not solved: the status is ``"infeasible"``, the rows
+    ``"relaxed"``, and the message says so.
 
     **Strength rows likewise** (``[limits] capacity``): six rows per sample whose
     capacities are costly to evaluate and, from random starts, hard to satisfy (hundreds
@@ -142,7 +144,13 @@ class Predictor:
             best = _best(results)
             checks, cop = relaxed.audit(sc, best)
             rows = "relaxed"
-            if not (best.success and checks and verdict(checks) is None):
+            if _infeasible_from_every_start(results):
+                # The full problem's feasible set is a subset of the relaxed one's: from
+                # the same starts it ends infeasible too, after as long again (a design
+                # sweep's too-stiff springs: 10-13 s a point, half of it on the full
+                # problem). The relaxed problem's verdict is the answer.
+                best.message += _NOT_IMPOSED
+            elif not (best.success and checks and verdict(checks) is None):
                 # The contact rows matter. The relaxed starts have explored the problem's
                 # basins; the full problem starts once from each of its best few distinct
                 # optima (a contact that binds moves an optimum, it rarely changes its
@@ -214,7 +222,9 @@ class Predictor:
             P = self.relaxed.compiled.arguments(**numbers)["p"]
             checks, cop = self.relaxed.audit(scenario, best, P)
             rows = "relaxed"
-            if not (best.success and checks and verdict(checks) is None):
+            if _infeasible_from_every_start([best]):  # as in predict
+                best.message += _NOT_IMPOSED
+            elif not (best.success and checks and verdict(checks) is None):
                 rows = "imposed"  # the rows bind now: the full problem, from the new motion
                 best = self.compiled.solve(initial=_motion(best),
                                            method=solve_method(scenario, self.compiled),
@@ -340,6 +350,16 @@ class Predictor:
         cop = cop[np.isfinite(cop)]
         cop_range = {"min": float(cop.min()), "max": float(cop.max())} if cop.size else None
         return checks, cop_range
+
+
+_NOT_IMPOSED = " (without the contact or strength rows; the full problem was not solved)"
+
+
+def _infeasible_from_every_start(results: list[SolveResult]) -> bool:
+    """Whether IPOPT ended every start at a point of local infeasibility
+    (``Infeasible_Problem_Detected``; not a failed restoration, nor an unconverged run)."""
+    return bool(results) and all(r.return_status == "Infeasible_Problem_Detected"
+                                 for r in results)
 
 
 def _numbers(sc: Scenario) -> dict[str, Any]:
