@@ -145,11 +145,12 @@ class Predictor:
             checks, cop = relaxed.audit(sc, best)
             rows = "relaxed"
             if _infeasible_from_every_start(results):
-                # The full problem's feasible set is a subset of the relaxed one's: from
-                # the same starts it ends infeasible too, after as long again (a design
-                # sweep's too-stiff springs: 10-13 s a point, half of it on the full
-                # problem). The relaxed problem's verdict is the answer.
-                best.message += _NOT_IMPOSED
+                # The full problem's feasible set is a subset of the relaxed one's, so it
+                # has no feasible point that the relaxed problem lacks; from the same
+                # starts it ended infeasible too in every case measured (20 of 40 design
+                # points), after as long again (a design sweep's too-stiff springs:
+                # 7-15 s a point). The relaxed problem's verdict is the answer.
+                best.message += _not_imposed(sc)
             elif not (best.success and checks and verdict(checks) is None):
                 # The contact rows matter. The relaxed starts have explored the problem's
                 # basins; the full problem starts once from each of its best few distinct
@@ -223,7 +224,7 @@ class Predictor:
             checks, cop = self.relaxed.audit(scenario, best, P)
             rows = "relaxed"
             if _infeasible_from_every_start([best]):  # as in predict
-                best.message += _NOT_IMPOSED
+                best.message += _not_imposed(scenario)
             elif not (best.success and checks and verdict(checks) is None):
                 rows = "imposed"  # the rows bind now: the full problem, from the new motion
                 best = self.compiled.solve(initial=_motion(best),
@@ -352,7 +353,11 @@ class Predictor:
         return checks, cop_range
 
 
-_NOT_IMPOSED = " (without the contact or strength rows; the full problem was not solved)"
+def _not_imposed(sc: Scenario) -> str:
+    """The message's note where the relaxed problem's infeasibility is the answer."""
+    rows = [what for what, left_out in (("the feet's contact rows", sc.feet == "contact"),
+                                        ("the strength rows", sc.limits.capacity)) if left_out]
+    return f" (even without {' and '.join(rows)}; the full problem was not solved)"
 
 
 def _infeasible_from_every_start(results: list[SolveResult]) -> bool:
