@@ -77,8 +77,8 @@ def test_warm_rows_follow_the_representative_whatever_the_order():
 
 
 def test_warm_spring_cases_reach_their_cold_optimum():
-    """Measured on 100 cases of the aided-spring population sweep (docs/sweeps.md): the
-    warm rows' objectives within 8.4e-9 of the cold rows', the same statuses."""
+    """As on the aided-spring population sweep of ``make bench`` (docs/sweeps.md): the
+    cold rows' statuses, and objectives within 1.4e-8 of theirs (30 cases)."""
     cases = expand(spec("aided-spring", 4)).cases
     warm = rows(cases, warm=True)
     cold = rows(cases, warm=False)
