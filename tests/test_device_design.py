@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 import pytest
 from scipy.integrate import trapezoid
 
 from sitstand.device.design import check_tip, size_spring
 from sitstand.errors import InputError
+from sitstand.scenarios.design import design_device
+from sitstand.scenarios.predict import prepare
+from sitstand.scenarios.scenario import load_scenario
 
 
 def test_an_exact_spring_is_recovered_and_its_energy_is_the_work_over_the_stroke() -> None:
@@ -52,8 +57,7 @@ def test_a_fixed_free_length_is_a_parameter_that_equals_pinning_its_range() -> N
     from dataclasses import replace
 
     from sitstand.scenarios.model import structure_key
-    from sitstand.scenarios.predict import _motion, _numbers, prepare
-    from sitstand.scenarios.scenario import load_scenario
+    from sitstand.scenarios.predict import _motion, _numbers
 
     base = load_scenario("aided-spring")
     base = replace(base, starts=1, device=replace(base.device, stiffness_N_m=800.0,
@@ -97,3 +101,14 @@ def test_a_fixed_free_length_is_checked_like_any_device_value() -> None:
         device(force="spring", free_length_m=0.0)
     with pytest.raises(InputError, match=r"device.free_length_m: must be within 0-5 m, got 7$"):
         device(force="spring", free_length_m=7.0)
+
+
+def test_the_design_sweep_on_two_processes_is_the_sweep_on_one() -> None:
+    """The sweep's points are independent solves: side by side in forked processes they
+    give the same rows, bit for bit, a spring too stiff to use (infeasible) among them."""
+    aided = prepare(load_scenario("aided-spring")).predict(starts=1)
+    one = design_device(aided, 300.0, (0.15,), (1.0, 2.0), processes=1)
+    two = design_device(aided, 300.0, (0.15,), (1.0, 2.0), processes=2)
+    assert [p.status for p in one.sweep] == ["solved", "infeasible", "solved"]
+    assert one.sweep[-1].co_designed
+    np.testing.assert_equal([asdict(p) for p in two.sweep], [asdict(p) for p in one.sweep])

@@ -19,6 +19,7 @@ tested).
 
 from __future__ import annotations
 
+import multiprocessing
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
@@ -71,6 +72,7 @@ def design_device(
     stiffness_factors: Sequence[float] = (0.5, 1.0, 2.0),
     progress: Callable[[str], None] | None = None,
     also_from: Sequence[Prediction] = (),
+    processes: int = 1,
 ) -> DeviceDesign:
     """Size the spring from a co-designed prediction and sweep ground point × stiffness.
 
@@ -83,6 +85,8 @@ def design_device(
         also_from: further predictions of the same task whose motions start every sweep
             point's solve (after the default start and the co-design's), e.g. the
             unaided rise.
+        processes: sweep points solved side by side in forked processes (1: in this one;
+            the rows are the same either way).
     """
     sc = aided.scenario
     device = sc.device
@@ -105,32 +109,52 @@ def design_device(
     co_x = aided.best.design.get("ground_x_m", device.ground_x_m)
     grid.append((float(co_x), float(k or 1.0), True))
     predictor = prepare(fixed)
-    starts_from = [aided, *also_from]
-    points = []
-    for x, stiffness, co_designed in grid:
-        moved = replace(fixed_device, ground_x_m=x, stiffness_N_m=stiffness)
-        case = replace(fixed, device=moved)
-        if progress:
-            what = "the co-designed point" if co_designed else "ground point"
-            progress(f"design sweep: {what} {x:.2f} m, stiffness {stiffness:.0f} N/m")
-        p = predictor.predict(case, starts=1, processes=1, start_from=starts_from)
-        knee = p.summary["peak_abs_torque_Nm"]["knee"]
-        points.append(
-            SweepPoint(
-                ground_x_m=x,
-                stiffness_N_m=stiffness,
-                status=p.summary["solver"]["status"],
-                knee_peak_Nm=knee,
-                knee_relief_pct=100.0 * (1 - knee / unaided_knee_peak_Nm),
-                effort=p.summary["dynamic_effort_human_joints"],
-                peak_device_force_N=float(p.summary["peak_device_force_N"]),
-                required_friction=float(p.summary["required_friction"]),
-                objective=float(p.best.objective),
-                free_length_m=float(p.best.design.get("free_length_m", float("nan"))),
-                co_designed=co_designed,
-            )
-        )
+    predictor.compiled  # noqa: B018 - the full problem, built here once, not in each worker
+    _POINTS[:] = [(predictor, fixed, [aided, *also_from], unaided_knee_peak_Nm, progress,
+                   point) for point in grid]
+    try:
+        if (processes > 1 and len(grid) > 1
+                and "fork" in multiprocessing.get_all_start_methods()
+                and not multiprocessing.current_process().daemon):  # a pool's worker
+            with multiprocessing.get_context("fork").Pool(min(processes, len(grid))) as pool:
+                points = pool.map(_point_job, range(len(grid)), chunksize=1)
+        else:
+            points = [_point_job(i) for i in range(len(grid))]
+    finally:
+        _POINTS.clear()
     return DeviceDesign(spring, tip, tuple(points))
+
+
+_POINTS: list[tuple[Any, ...]] = []
+"""The design sweep's points and what they share, inherited by forked workers (nothing
+but the rows is pickled)."""
+
+
+def _point_job(index: int) -> SweepPoint:
+    """One point of the design sweep: the fixed spring at its ground point and stiffness,
+    from the default start and the given predictions' motions. Each point is independent
+    of the others and of where it runs."""
+    predictor, fixed, starts_from, unaided_knee_peak_Nm, progress, point = _POINTS[index]
+    x, stiffness, co_designed = point
+    case = replace(fixed, device=replace(fixed.device, ground_x_m=x, stiffness_N_m=stiffness))
+    if progress:
+        what = "the co-designed point" if co_designed else "ground point"
+        progress(f"design sweep: {what} {x:.2f} m, stiffness {stiffness:.0f} N/m")
+    p = predictor.predict(case, starts=1, processes=1, start_from=starts_from)
+    knee = p.summary["peak_abs_torque_Nm"]["knee"]
+    return SweepPoint(
+        ground_x_m=x,
+        stiffness_N_m=stiffness,
+        status=p.summary["solver"]["status"],
+        knee_peak_Nm=knee,
+        knee_relief_pct=100.0 * (1 - knee / unaided_knee_peak_Nm),
+        effort=p.summary["dynamic_effort_human_joints"],
+        peak_device_force_N=float(p.summary["peak_device_force_N"]),
+        required_friction=float(p.summary["required_friction"]),
+        objective=float(p.best.objective),
+        free_length_m=float(p.best.design.get("free_length_m", float("nan"))),
+        co_designed=co_designed,
+    )
 
 
 def sweep_csv(points: Sequence[SweepPoint]) -> str:
@@ -260,7 +284,8 @@ def design_study(
         stiffness_factors: the same sweep's stiffness factors.
         strength_sweep: ``(joint, strengths)`` for :func:`.feasibility.strength_sweep`,
             with the goal design's spring and the min-effort one as fixed settings.
-        processes: the strength sweep's settings side by side (forked processes).
+        processes: the design sweep's points and the strength sweep's settings side by
+            side (forked processes).
     """
     from sitstand.scenarios.cycle import spring_of
     from sitstand.scenarios.feasibility import strength_sweep as sweep
@@ -279,7 +304,8 @@ def design_study(
                                unaided.summary["peak_abs_torque_Nm"]["knee"],
                                ground_points_m if ground_points_m else (),
                                stiffness_factors if ground_points_m else (),
-                               progress=progress, also_from=[unaided])
+                               progress=progress, also_from=[unaided],
+                               processes=processes)
     feasibility = None
     if strength_sweep is not None:
         joint, strengths = strength_sweep
