@@ -19,16 +19,18 @@ tested).
 
 from __future__ import annotations
 
-import multiprocessing
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from sitstand.device.design import SpringDesign, TipCheck, check_tip, size_spring
 from sitstand.mechanism.chain import GRAVITY
+from sitstand.report.parallel import run_jobs
 from sitstand.scenarios.predict import Prediction, comparison, prepare
+from sitstand.scenarios.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -110,32 +112,23 @@ def design_device(
     grid.append((float(co_x), float(k or 1.0), True))
     predictor = prepare(fixed)
     predictor.compiled  # noqa: B018 - the full problem, built here once, not in each worker
-    _POINTS[:] = [(predictor, fixed, [aided, *also_from], unaided_knee_peak_Nm, progress,
-                   point) for point in grid]
-    try:
-        if (processes > 1 and len(grid) > 1
-                and "fork" in multiprocessing.get_all_start_methods()
-                and not multiprocessing.current_process().daemon):  # a pool's worker
-            with multiprocessing.get_context("fork").Pool(min(processes, len(grid))) as pool:
-                points = pool.map(_point_job, range(len(grid)), chunksize=1)
-        else:
-            points = [_point_job(i) for i in range(len(grid))]
-    finally:
-        _POINTS.clear()
+    starts_from = [aided, *also_from]
+    jobs = [partial(_sweep_point, predictor, fixed, starts_from, unaided_knee_peak_Nm,
+                    progress, *point) for point in grid]
+    # Independent solves of one built problem: side by side in forked processes (each
+    # sees the predictor as it is; only the rows come back), or here one by one.
+    points = run_jobs(jobs, processes=processes)
     return DeviceDesign(spring, tip, tuple(points))
 
 
-_POINTS: list[tuple[Any, ...]] = []
-"""The design sweep's points and what they share, inherited by forked workers (nothing
-but the rows is pickled)."""
-
-
-def _point_job(index: int) -> SweepPoint:
+def _sweep_point(
+    predictor: Any, fixed: Scenario, starts_from: list[Prediction],
+    unaided_knee_peak_Nm: float, progress: Callable[[str], None] | None,
+    x: float, stiffness: float, co_designed: bool,
+) -> SweepPoint:
     """One point of the design sweep: the fixed spring at its ground point and stiffness,
-    from the default start and the given predictions' motions. Each point is independent
-    of the others and of where it runs."""
-    predictor, fixed, starts_from, unaided_knee_peak_Nm, progress, point = _POINTS[index]
-    x, stiffness, co_designed = point
+    from the default start and the given predictions' motions."""
+    assert fixed.device is not None
     case = replace(fixed, device=replace(fixed.device, ground_x_m=x, stiffness_N_m=stiffness))
     if progress:
         what = "the co-designed point" if co_designed else "ground point"
