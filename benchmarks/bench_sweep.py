@@ -15,11 +15,13 @@ aided-spring sweep) and the two cores' contention; "the first cases left out" gi
 steady state.
 
 The warm-started sweeps (``warm_start = true``: each case re-solved from its
-representative's prediction, docs/sweeps.md) run the same cases as the cold ones beside
-them; "objective against the cold sweep" is the largest relative difference of a case's
+representative's prediction, docs/sweeps.md; a central case of each structure and sex,
+predicted once by a task of its own) run the same cases as the cold ones beside them;
+"objective against the cold sweep" is the largest relative difference of a case's
 objective between the two, and "statuses other than the cold sweep's" counts the cases
-whose status differs. A warm sweep's in-process figure leaves out the representative
-(its prediction is the worker's start-up, as the build is).
+whose status differs. A warm sweep's in-process figure leaves out the representatives
+(their predictions are the sweep's start-up, as the builds are), and so do its "first
+cases" (a worker's first row: the representatives are not rows of their tasks).
 
 Targets (issue 8): unaided ≥ 20 cases/s on 2 cores (aim 40), aided ≥ 4 cases/s,
 1,000 unaided cases in under a minute. Issue 14: unaided 8 starts ≥ 40 cases/s,
@@ -78,7 +80,8 @@ def _single(spec, rows: dict, count: int) -> tuple[float, float]:
     if warm:
         cases = warm_cases(cases, reps)
     cache: dict = {}
-    solve_case(reps[0], cache=cache, warm=warm)  # build (and the representative's rise)
+    for rep in {id(r): r for r in reps}.values():  # build (and the representatives' rises)
+        solve_case(rep, cache=cache, warm=warm)
     step = max(1, len(cases) // count)
     times, ratios = [], []
     chosen = [(c, rep) for c, rep in zip(cases, reps) if not (warm and c.scenario is rep)]

@@ -314,5 +314,7 @@ values = ["male", "female"]
     cases = expand(grid).cases  # mass slowest: 50 50 65 65 80 80 ...
     assert {r.subject.mass_kg for r in representatives(cases)} == {50.0}
     central = representatives(cases, central=True)
-    assert {case_id(r) for r in central} == {cases[4].case_id}  # 80 kg, male: the first
-    assert central[0].subject.mass_kg == 80.0 and central[0].subject.sex == "male"
+    # one central case of each sex (a value that is not a number is no distance)
+    assert {case_id(r) for r in central} == {cases[4].case_id, cases[5].case_id}  # 80 kg
+    for c, r in zip(cases, central):
+        assert r.subject.mass_kg == 80.0 and r.subject.sex == c.scenario.subject.sex

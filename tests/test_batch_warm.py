@@ -10,7 +10,12 @@ import pyarrow.parquet as pq
 
 from sitstand.batch.cases import case_id, expand
 from sitstand.batch.report import write_report
-from sitstand.batch.run import representatives, run_sweep, solve_case
+from sitstand.batch.run import (
+    predict_representative,
+    representatives,
+    run_sweep,
+    solve_case,
+)
 from sitstand.batch.spec import parse_spec
 
 SPEC = """
@@ -53,20 +58,23 @@ def relative(a: float, b: float) -> float:
 
 def test_warm_rows_follow_the_representative_whatever_the_order():
     cases = expand(spec("unaided", 5)).cases
-    rep_id = case_id(representatives(cases, central=True)[0])
-    (central,) = [c for c in cases if c.case_id == rep_id]
+    reps = representatives(cases, central=True)
+    rep_ids = [case_id(r) for r in reps]
     forward = rows(cases, warm=True)
     backward = rows(cases, warm=True, order=range(len(cases) - 1, -1, -1))
     for c in cases:
         assert forward[c.case_id]["metrics"] == backward[c.case_id]["metrics"]  # bit for bit
-    # the representative is its own prediction; every other case starts from it
-    assert forward[rep_id]["metrics"]["solver.warm_from"] == ""
-    for c in cases:
-        if c is central:
-            continue
+    # a representative is its own prediction; every other case starts from its sex's
+    anchors = {c.case_id for c in cases if case_id(c.scenario) in rep_ids}
+    assert len(anchors) == len({c.scenario.subject.sex for c in cases}) == 2
+    for c, rep, rep_id in zip(cases, reps, rep_ids):
         row = forward[c.case_id]
-        assert row["metrics"]["solver.warm_from"] == rep_id
-        assert row["metrics"]["solver.starts"] == 1
+        assert rep.subject.sex == c.scenario.subject.sex
+        if c.case_id in anchors:  # predicted from its own starts
+            assert row["metrics"]["solver.warm_from"] == ""
+        else:
+            assert row["metrics"]["solver.warm_from"] == rep_id
+            assert row["metrics"]["solver.starts"] == 1
     # at each case's own cold optimum (the unaided rise has one)
     cold = rows(cases, warm=False)
     for c in cases:
@@ -100,10 +108,10 @@ def test_warm_sweep_on_two_workers_equals_one_and_takes_nothing_from_a_cold_jour
     a = (tmp_path / "two" / "results.parquet").read_bytes()
     assert a == (tmp_path / "one" / "results.parquet").read_bytes()
     table = pq.read_table(tmp_path / "two" / "results.parquet").to_pydict()
-    assert table["solver.warm_from"].count("") == 1
+    assert table["solver.warm_from"].count("") == 2  # a central case of each sex
     write_report(tmp_path / "two")
     text = (tmp_path / "two" / "report" / "report.md").read_text()
-    assert "7 of 8 cases were re-solved from their structure's central case" in text
+    assert "6 of 8 cases were re-solved from a central case" in text
     # A cold sweep's journal holds other rows: the same folder run warm solves every case.
     cold = run_sweep(spec("unaided", 8, warm=False), tmp_path / "mixed", workers=1,
                      progress=False)
@@ -111,3 +119,20 @@ def test_warm_sweep_on_two_workers_equals_one_and_takes_nothing_from_a_cold_jour
     again = run_sweep(warm, tmp_path / "mixed", workers=1, progress=False)
     assert again.ran == 8 and again.skipped == 0
     assert (tmp_path / "mixed" / "results.parquet").read_bytes() == a
+
+
+def test_a_shipped_representative_gives_the_rows_it_would_have_given_here():
+    """The sweep predicts each representative once and ships it to its cases' tasks:
+    their rows are those of a worker that predicts it itself, bit for bit."""
+    cases = expand(spec("unaided", 4)).cases
+    reps = representatives(cases, central=True)
+    shipped = predict_representative(reps[0])
+    here: dict = {}
+    there: dict = {}
+    for c, rep in zip(cases, reps):
+        if rep is not reps[0]:
+            continue
+        mine = solve_case(c.scenario, rep, cache=here, warm=True)
+        theirs = solve_case(c.scenario, rep, cache=there, warm=True, previous=shipped)
+        assert mine["metrics"] == theirs["metrics"]
+    assert there[("warm", case_id(reps[0]))] is shipped  # not predicted again

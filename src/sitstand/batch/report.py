@@ -104,10 +104,11 @@ def write_report(
     if meta.get("warm_start"):
         starts = [w for w in rows.get("solver.warm_from") if w]
         lines += [f"Warm-started (`warm_start = true`, docs/sweeps.md): {len(starts)} of "
-                  f"{rows.n} cases were re-solved from their structure's central case and "
-                  "follow its local optimum; the other "
-                  f"{rows.n - len(starts)} (the central cases, and those whose central "
-                  "case was not solved) were predicted from their own starts.", ""]
+                  f"{rows.n} cases were re-solved from a central case (of their "
+                  "structure and their values that are not numbers) and follow its "
+                  f"local optimum; the other {rows.n - len(starts)} (the central cases, "
+                  "and those whose central case was not solved) were predicted from "
+                  "their own starts.", ""]
     lines += _status(rows, out, written)
     lines += _knee_capacity(rows, out, written, knee_capacity_Nm)
     lines += _device_relief(rows, out, written)

@@ -15,24 +15,27 @@ case a worker meets first, so that the numbers of a case never depend on which w
 ran it or what it ran before: the same spec and seed give the same rows bit for bit
 with 1, 2 or 20 workers, and run one by one.
 
-**Warm starts** (the sweep file's ``warm_start = true``). Each structure's
-representative is then its central case (:func:`representatives`). A worker first
-predicts it as any case (its own starts), then re-solves every other case of that
-structure from it (:meth:`~sitstand.scenarios.predict.Predictor.resolve`: the dense SQP
-from the representative's solution, primal and dual; where it does not converge, the
-scenario's cold method from the representative's motion). A case then costs one warm
-solve instead of its starts' cold solves, and follows the representative's local
-optimum. Measured on the aided-spring population sweep of ``make bench`` (mass
-50–110 kg, stature 1.5–1.85 m, either sex; 30 cases), every warm row had the cold
-row's status and objective within 1.4e-8. The multistart explores each case, the warm
-start tracks one optimum (the co-design has several): the cases' ``starts`` then count
-for the representative alone. The rows are again independent of the workers and of the
-order of the cases: every worker predicts the same representative the same way, and a
-case's ``case_id`` names its representative as well
-(:func:`~sitstand.batch.cases.warm_cases`), so that a cold sweep's journal is never
-resumed into a warm one. A row says which case it started from (``solver.warm_from``,
-the representative's own ``case_id``; empty for the representative, and where the
-representative's solve failed the case is predicted cold).
+**Warm starts** (the sweep file's ``warm_start = true``). Each case's representative
+is then the central case of its structure and of its values of the varied keys that are
+not numbers (a central woman and a central man: :func:`representatives`). Each
+representative is predicted once, as any case (its own starts), by a task of its own,
+and its prediction is shipped to the tasks of its cases, which re-solve from it
+(:meth:`~sitstand.scenarios.predict.Predictor.resolve`: the dense SQP from the
+representative's solution, primal and dual; where it does not converge, the scenario's
+cold method from the representative's motion). A case then costs one warm solve
+instead of its starts' cold solves, and follows the representative's local optimum.
+Measured on the aided-spring population sweep of ``make bench`` (mass 50–110 kg,
+stature 1.5–1.85 m, either sex; 30 cases), every warm row had the cold row's status and
+objective within 1.4e-8. The multistart explores each case, the warm start tracks one
+optimum (the co-design has several): the cases' ``starts`` then count for the
+representatives alone. The rows are again independent of the workers and of the order
+of the cases: a representative's prediction is the same wherever it is made (a worker
+that has none predicts it itself, the same way), and a case's ``case_id`` names its
+representative as well (:func:`~sitstand.batch.cases.warm_cases`), so that a cold
+sweep's journal is never resumed into a warm one. A row says which case it started
+from (``solver.warm_from``, the representative's own ``case_id``; empty for a
+representative, and where the representative's solve failed the case is predicted
+cold).
 
 **Rows.** Each case becomes one row: ``case_index``, ``case_id``, ``status`` (the
 prediction's: ``solved``, ``acceptable``, ``physically_invalid`` (solved, but a validity
@@ -139,17 +142,22 @@ def _predictors() -> dict[Any, Any]:
 def solve_case(
     scenario: Scenario, representative: Scenario | None = None,
     cache: dict[Any, Any] | None = None, warm: bool = False,
+    previous: Any = None,
 ) -> dict[str, Any]:
     """Predict one case; the row's status, feasibility, reason and flattened metrics.
 
     Args:
         scenario: the case.
         representative: the scenario to build the problem from (default: ``scenario``);
-            the sweep passes its first case of the same structure.
-        cache: structure key -> Predictor (and, with ``warm``, the representative's
+            the sweep passes its first case of the same structure (with ``warm``, the
+            central case: :func:`representatives`).
+        cache: structure key -> Predictor (and, with ``warm``, each representative's
             prediction; default: this thread's cache); pass ``{}`` to build afresh.
         warm: re-solve the case from the representative's prediction (see the module
             docstring, "Warm starts").
+        previous: with ``warm``, the representative's prediction if already made
+            (:func:`predict_representative`, shipped by the sweep); else it is
+            predicted here, once per cache.
 
     Never raises for a case that fails: the row says ``status = "error"`` and why.
     """
@@ -158,13 +166,11 @@ def solve_case(
     start = time.perf_counter()
     warm_from = None
     try:
-        key = structure_key(rep)
-        predictor = cache.get(key)
-        if predictor is None:
-            predictor = cache[key] = predict_module.prepare(rep)
+        predictor = _predictor(rep, cache)
         try:
             if warm:
-                prediction, warm_from = _warm_prediction(predictor, scenario, rep, key, cache)
+                prediction, warm_from = _warm_prediction(predictor, scenario, rep, cache,
+                                                         previous)
             else:
                 prediction = predictor.predict(scenario, processes=1)
         except InputError as exc:
@@ -198,27 +204,53 @@ def solve_case(
     }
 
 
-def _warm_prediction(predictor: Any, scenario: Scenario, rep: Scenario, key: Any,
-                     cache: dict[Any, Any]) -> tuple[Any, str | None]:
+def _predictor(scenario: Scenario, cache: dict[Any, Any]) -> Any:
+    """The cache's Predictor of ``scenario``'s structure, built from it the first time.
+    (Which scenario of a structure builds it does not change a number: its values are
+    the problem's parameters, and one it bakes in is part of the structure key.)"""
+    key = structure_key(scenario)
+    predictor = cache.get(key)
+    if predictor is None:
+        predictor = cache[key] = predict_module.prepare(scenario)
+    return predictor
+
+
+def predict_representative(rep: Scenario) -> Any:
+    """Worker task of a warm-started sweep: ``rep``'s prediction (its own starts), on this
+    worker's cached predictor; None if it raised (its cases then predict it again where
+    they run, and each says why it failed)."""
+    try:
+        return _predictor(rep, _predictors()).predict(rep, processes=1)
+    except Exception:  # noqa: BLE001 - the cases' rows report it
+        logging.getLogger(__name__).debug("representative failed:\n%s",
+                                          traceback.format_exc())
+        return None
+
+
+def _warm_prediction(predictor: Any, scenario: Scenario, rep: Scenario,
+                     cache: dict[Any, Any], previous: Any = None) -> tuple[Any, str | None]:
     """The case's prediction re-solved from its representative's, and the representative's
     ``case_id`` (None: the case is the representative, or the representative's solve
-    failed and the case is predicted cold). The representative is predicted once per
-    cache, the first time a case of its structure comes."""
-    held = cache.get(("warm", key))
+    failed and the case is predicted cold). The representative's prediction is
+    ``previous`` if given, else made once per cache, the first time one of its cases
+    comes."""
+    rep_id = case_id(rep)
+    held = cache.get(("warm", rep_id))
     if held is None:
-        held = cache[("warm", key)] = (case_id(rep), predictor.predict(rep, processes=1))
-    rep_id, previous = held
+        held = previous if previous is not None else predictor.predict(rep, processes=1)
+        cache[("warm", rep_id)] = held
     if case_id(scenario) == rep_id:
-        return previous, None
-    if not previous.best.success:  # no optimum to start from
+        return held, None
+    if not held.best.success:  # no optimum to start from
         return predictor.predict(scenario, processes=1), None
-    return predictor.resolve(scenario, previous), rep_id
+    return predictor.resolve(scenario, held), rep_id
 
 
-def solve_chunk(chunk: list[tuple[str, Scenario, Scenario]], warm: bool = False
-                ) -> list[dict[str, Any]]:
+def solve_chunk(chunk: list[tuple[str, Scenario, Scenario]], warm: bool = False,
+                previous: Any = None) -> list[dict[str, Any]]:
     """Worker task: solve (case_id, scenario, representative) triples, rows in order
-    (``warm``: see :func:`solve_case`)."""
+    (``warm``, ``previous``: see :func:`solve_case`; ``previous`` is the prediction of
+    every triple's representative)."""
     try:
         from distributed import get_worker
 
@@ -227,7 +259,7 @@ def solve_chunk(chunk: list[tuple[str, Scenario, Scenario]], warm: bool = False
         worker = ""
     out = []
     for cid, scenario, rep in chunk:
-        row = solve_case(scenario, rep, warm=warm)
+        row = solve_case(scenario, rep, warm=warm, previous=previous)
         row["case_id"] = cid
         row["worker"] = worker
         out.append(row)
@@ -259,21 +291,28 @@ def _one_line(exc: BaseException) -> str:
 
 
 def representatives(cases: tuple[Case, ...], central: bool = False) -> list[Scenario]:
-    """For each case, the representative of its structure (its scenario): the sweep's
-    first case of that structure, or with ``central`` (warm-started sweeps) the one
-    whose varied numbers lie nearest the middle of its structure's cases.
+    """For each case, its representative (a scenario): the sweep's first case of its
+    structure, or with ``central`` (warm-started sweeps: the case it is re-solved from)
+    the central case of its group: the cases of its structure with its values
+    of the varied keys that are not numbers (``subject.sex``, say).
 
-    Nearest: the least sum of squares of each varied number's distance from its median
-    over the structure's cases, over their range (keys that are not numbers, or do not
-    vary within the structure, count for nothing); the first such case on a tie. A warm
-    start covers the cases around its representative: on the aided-spring population
-    sweep (mass 50–110 kg, stature 1.5–1.85 m; 100 cases), from the first case (1.52 m)
-    the SQP answered 69 of the other 99 and the others fell back to a cold solve
-    (0.25–0.8 s: the tall ones); from the central case (77.7 kg, 1.67 m) it answered 58
-    of 60 (median 37 ms).
+    Central: the least sum of squares of each varied number's distance from its median
+    over the group's cases, over their range (numbers that do not vary within the group
+    count for nothing); the first such case on a tie. A warm start covers the cases
+    around its representative: on the aided-spring population sweep (mass 50–110 kg,
+    stature 1.5–1.85 m; 100 cases), from the first case (1.52 m) the SQP answered 69 of
+    the other 99 and the others fell back to a cold solve (0.25–0.8 s: the tall ones);
+    from the central case (77.7 kg, 1.67 m) it answered 58 of 60 (median 37 ms). A
+    value that is not a number is no distance: the 30-case sweep's central case was a
+    woman's, and 5 of its 15 men fell back (0.32–0.68 s each), none with a central case
+    of each sex (December 25: 3.0 s of resolves and one anchor's prediction, against
+    1.3 s and two).
     """
     groups: dict[Any, list[Case]] = {}
-    keys = [structure_key(c.scenario) for c in cases]
+    if central:
+        keys = [(structure_key(c.scenario), _labels(c)) for c in cases]
+    else:
+        keys = [structure_key(c.scenario) for c in cases]
     for key, c in zip(keys, cases):
         groups.setdefault(key, []).append(c)
     chosen = {key: (_central(group) if central else group[0]).scenario
@@ -281,16 +320,22 @@ def representatives(cases: tuple[Case, ...], central: bool = False) -> list[Scen
     return [chosen[key] for key in keys]
 
 
+def _number(v: Any) -> float | None:
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+
+def _labels(case: Case) -> tuple[tuple[str, str], ...]:
+    """The case's varied values that are not numbers, as (key, repr) pairs."""
+    return tuple(sorted((k, repr(v)) for k, v in case.values.items() if _number(v) is None))
+
+
 def _central(group: list[Case]) -> Case:
     """The case of ``group`` nearest the middle of its varied numbers (see
     :func:`representatives`)."""
-    def number(v: Any) -> float | None:
-        return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
-
-    names = sorted({k for c in group for k, v in c.values.items() if number(v) is not None})
+    names = sorted({k for c in group for k, v in c.values.items() if _number(v) is not None})
     distance = [0.0] * len(group)
     for name in names:
-        values = [number(c.values.get(name)) for c in group]
+        values = [_number(c.values.get(name)) for c in group]
         known = sorted(v for v in values if v is not None)
         span = known[-1] - known[0]
         if span <= 0:
@@ -417,23 +462,36 @@ def _dispatch(
     # Small chunks amortise the per-task overhead of quick cases; at least 16 chunks per
     # worker keep the tail (one worker busy, the others done) short.
     size = chunk or max(1, min(8, len(pending) // max(1, 16 * workers)))
-    chunks = [pending[i : i + size] for i in range(0, len(pending), size)]
+    # A warm sweep's chunks hold one representative's cases each, and wait for its
+    # prediction, made once (a task of its own) and shipped to them, instead of by every
+    # worker that meets its cases.
+    groups: dict[str, list[tuple[Case, Scenario]]] = {}
+    for c, rep in pending:
+        groups.setdefault(case_id(rep) if warm else "", []).append((c, rep))
     ids = {c.case_id for c in cases}
     done = sum(cid in ids for cid in journal.rows)
     failed = sum(not r["feasible"] for cid, r in journal.rows.items() if cid in ids)
     total = len(cases)
     start = time.perf_counter()
-    futures = [
-        client.submit(
-            solve_chunk,
-            [(c.case_id, c.scenario, rep) for c, rep in part],
-            warm,
-            key=f"sitstand-case-{part[0][0].case_id}-{len(part)}",
-            pure=False,
-            retries=1,
-        )
-        for part in chunks
-    ]
+    chunks, futures = [], []
+    for rep_id, group in groups.items():
+        previous = None
+        if warm:
+            previous = client.submit(predict_representative, group[0][1],
+                                     key=f"sitstand-representative-{rep_id}", pure=False,
+                                     retries=1)
+        for i in range(0, len(group), size):
+            part = group[i : i + size]
+            chunks.append(part)
+            futures.append(client.submit(
+                solve_chunk,
+                [(c.case_id, c.scenario, rep) for c, rep in part],
+                warm,
+                previous,
+                key=f"sitstand-case-{part[0][0].case_id}-{len(part)}",
+                pure=False,
+                retries=1,
+            ))
     by_future = dict(zip((f.key for f in futures), chunks))
     ran = 0
     with _progress(progress, total, done, failed) as update:
