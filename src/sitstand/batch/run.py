@@ -302,11 +302,10 @@ def representatives(cases: tuple[Case, ...], central: bool = False) -> list[Scen
     around its representative: on the aided-spring population sweep (mass 50–110 kg,
     stature 1.5–1.85 m; 100 cases), from the first case (1.52 m) the SQP answered 69 of
     the other 99 and the others fell back to a cold solve (0.25–0.8 s: the tall ones);
-    from the central case (77.7 kg, 1.67 m) it answered 58 of 60 (median 37 ms). A
-    value that is not a number is no distance: the 30-case sweep's central case was a
-    woman's, and 5 of its 15 men fell back (0.32–0.68 s each), none with a central case
-    of each sex (December 25: 3.0 s of resolves and one anchor's prediction, against
-    1.3 s and two).
+    from the central case (77.7 kg, 1.67 m) 96 of 99. A value that is not a number is
+    no distance: the 30-case sweep's central case was a woman's, and 5 of its 15 men
+    fell back (0.32–0.68 s each), none with a central case of each sex (December 25:
+    3.0 s of resolves and one representative's prediction, against 1.3 s and two).
     """
     groups: dict[Any, list[Case]] = {}
     if central:
