@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 from dataclasses import asdict
 
 import numpy as np
@@ -10,7 +12,7 @@ from scipy.integrate import trapezoid
 
 from sitstand.device.design import check_tip, size_spring
 from sitstand.errors import InputError
-from sitstand.scenarios.design import design_device
+from sitstand.scenarios.design import design_device, sweep_csv
 from sitstand.scenarios.predict import prepare
 from sitstand.scenarios.scenario import load_scenario
 
@@ -112,3 +114,17 @@ def test_the_design_sweep_on_two_processes_is_the_sweep_on_one() -> None:
     assert [p.status for p in one.sweep] == ["solved", "infeasible", "solved"]
     assert one.sweep[-1].co_designed
     np.testing.assert_equal([asdict(p) for p in two.sweep], [asdict(p) for p in one.sweep])
+    # the point that cannot be solved has no numbers (its last iterate's mean nothing),
+    # and says why; the solved ones have theirs
+    stiff = one.sweep[1]
+    assert "infeasib" in stiff.reason.lower()
+    for name in ("knee_peak_Nm", "knee_relief_pct", "effort", "peak_device_force_N",
+                 "required_friction", "objective", "free_length_m"):
+        assert np.isnan(getattr(stiff, name))
+        assert np.isfinite(getattr(one.sweep[0], name))
+    assert one.sweep[0].reason == ""
+    # the CSV holds a reason with commas in one column
+    rows = list(csv.DictReader(io.StringIO(sweep_csv(one.sweep))))
+    assert [r["status"] for r in rows] == ["solved", "infeasible", "solved"]
+    assert rows[1]["reason"] == stiff.reason and rows[1]["effort"] == "nan"
+    assert float(rows[0]["effort"]) == one.sweep[0].effort

@@ -53,7 +53,8 @@ def _sweep_figure(path: Path, sweep: Sequence[Mapping[str, Any]]) -> Path:
     ax.set_ylabel("knee peak relief (%)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    fig.suptitle("design sweep: ground point × stiffness (missing: not solved)", fontsize=11)
+    fig.suptitle("design sweep: ground point × stiffness (missing: not solved, or not "
+                 "physically valid)", fontsize=11)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.15, top=0.88)
     fig.savefig(str(path), dpi=100)
     return path

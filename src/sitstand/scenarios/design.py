@@ -19,6 +19,8 @@ tested).
 
 from __future__ import annotations
 
+import csv
+import io
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from functools import partial
@@ -37,7 +39,11 @@ from sitstand.scenarios.scenario import Scenario
 class SweepPoint:
     """One point of the design sweep (``co_designed``: the headline's own point).
 
-    ``effort`` is the human joints' dynamic effort, ``objective`` the solver's.
+    ``status`` is the prediction's (``solved``, ``acceptable``, ``physically_invalid``:
+    solved, but a validity check failed, named by ``reason``; or the solver's
+    ``infeasible``, ``max_iterations`` …, with its message). ``effort`` is the human
+    joints' dynamic effort, ``objective`` the solver's. A point the solver did not solve
+    has no numbers (NaN: its last iterate's mean nothing).
     """
 
     ground_x_m: float
@@ -51,6 +57,7 @@ class SweepPoint:
     objective: float = float("nan")
     free_length_m: float = float("nan")
     co_designed: bool = False
+    reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -134,11 +141,15 @@ def _sweep_point(
         what = "the co-designed point" if co_designed else "ground point"
         progress(f"design sweep: {what} {x:.2f} m, stiffness {stiffness:.0f} N/m")
     p = predictor.predict(case, starts=1, processes=1, start_from=starts_from)
+    if not p.best.success:  # the last iterate's numbers describe no rise
+        nan = float("nan")
+        return SweepPoint(x, stiffness, p.status, nan, nan, nan, nan, nan,
+                          co_designed=co_designed, reason=str(p.best.message))
     knee = p.summary["peak_abs_torque_Nm"]["knee"]
     return SweepPoint(
         ground_x_m=x,
         stiffness_N_m=stiffness,
-        status=p.summary["solver"]["status"],
+        status=p.status,
         knee_peak_Nm=knee,
         knee_relief_pct=100.0 * (1 - knee / unaided_knee_peak_Nm),
         effort=p.summary["dynamic_effort_human_joints"],
@@ -147,15 +158,20 @@ def _sweep_point(
         objective=float(p.best.objective),
         free_length_m=float(p.best.design.get("free_length_m", float("nan"))),
         co_designed=co_designed,
+        reason=str(p.summary["first_failed_check"] or ""),
     )
 
 
 def sweep_csv(points: Sequence[SweepPoint]) -> str:
+    """``design_sweep.csv``: one row per point, a column per field (a reason with a
+    comma is quoted)."""
     header = list(SweepPoint.__dataclass_fields__)
-    rows = [",".join(header)]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(header)
     for p in points:
-        rows.append(",".join(str(getattr(p, h)) for h in header))
-    return "\n".join(rows) + "\n"
+        writer.writerow([str(getattr(p, h)) for h in header])
+    return out.getvalue()
 
 
 # --- the design study: a goal, the spring, the sweeps, the verdict --------------------
