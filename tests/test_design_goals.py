@@ -177,6 +177,20 @@ def test_a_witness_that_fails_the_stronger_persons_audit_is_not_used(monkeypatch
     assert len(calls) == 4  # two settings, two strengths, no confirmation (0.8 rises)
 
 
+def test_the_strength_sweep_on_two_processes_is_the_sweep_on_one():
+    """The settings are independent sweeps: side by side in forked processes they give
+    the same cells (their times aside)."""
+    aided = _aided()
+
+    def cells(processes: int) -> dict:
+        f = strength_sweep(aided, "knee", [0.8, 1.0], {}, starts=1, processes=processes)
+        return {name: [replace(c, wall_time_s=0.0) for c in row] for name, row in f.cells.items()}
+
+    two = cells(2)
+    assert list(two) == ["unaided", "device_best"]
+    assert two == cells(1)
+
+
 def test_design_cli_goal_and_sweep_bad_input(tmp_path):
     from click.testing import CliRunner
 

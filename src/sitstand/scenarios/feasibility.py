@@ -28,14 +28,15 @@ solver that finds no feasible point does not prove that none exists.
 
 from __future__ import annotations
 
-import multiprocessing
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 from sitstand.body.human import Subject
 from sitstand.errors import InputError
+from sitstand.report.parallel import run_jobs
 from sitstand.scenarios.cycle import Spring, fixed_spring
 from sitstand.scenarios.goals import least_push, with_capacity
 from sitstand.scenarios.predict import (
@@ -148,31 +149,17 @@ def strength_sweep(
     }
     for name, spring in (fixed_settings or {}).items():
         scenarios[name] = with_capacity(fixed_spring(aided, spring))
-    jobs = [(name, sc, joint, order, starts, tuple(start_from), say)
-            for name, sc in scenarios.items()]
-    _JOBS[:] = jobs  # inherited by forked workers: nothing but the cells is pickled
-    try:
-        if processes > 1 and "fork" in multiprocessing.get_all_start_methods():
-            with multiprocessing.get_context("fork").Pool(min(processes, len(jobs))) as pool:
-                done = pool.map(_setting_job, range(len(jobs)), chunksize=1)
-        else:
-            done = [_setting_job(k) for k in range(len(jobs))]
-    finally:
-        _JOBS.clear()
+    # Independent sweeps, one a setting: side by side in forked processes (each sees
+    # its inputs as they are; only the cells come back), or here one by one.
+    jobs = [partial(_sweep_setting, sc, joint, order, starts, list(start_from),
+                    partial(_told, say, name)) for name, sc in scenarios.items()]
+    done = run_jobs(jobs, processes=processes)
     cells = {name: tuple(c) for name, c in zip(scenarios, done)}
     return Feasibility(joint, tuple(order), cells, dict(fixed_settings or {}))
 
 
-_JOBS: list[tuple[Any, ...]] = []
-
-
-def _setting_job(index: int) -> list[Cell]:
-    name, sc, joint, order, starts, start_from, say = _JOBS[index]
-
-    def tell(text: str) -> None:
-        say(f"{name}: {text}")
-
-    return _sweep_setting(sc, joint, order, starts, list(start_from), tell)
+def _told(say: Callable[[str], None], name: str, text: str) -> None:
+    say(f"{name}: {text}")
 
 
 def _person(sc: Scenario, joint: str, factor: float) -> Scenario:
