@@ -86,7 +86,7 @@ def test_warm_rows_follow_the_representative_whatever_the_order():
 
 def test_warm_spring_cases_reach_their_cold_optimum():
     """As on the aided-spring population sweep of ``make bench`` (docs/sweeps.md): the
-    cold rows' statuses, and objectives within 1.4e-8 of theirs (30 cases)."""
+    cold rows' statuses, and objectives within 1.5e-8 of theirs (30 cases)."""
     cases = expand(spec("aided-spring", 4)).cases
     warm = rows(cases, warm=True)
     cold = rows(cases, warm=False)

@@ -26,7 +26,7 @@ cold method from the representative's motion). A case then costs one warm solve
 instead of its starts' cold solves, and follows the representative's local optimum.
 Measured on the aided-spring population sweep of ``make bench`` (mass 50–110 kg,
 stature 1.5–1.85 m, either sex; 30 cases), every warm row had the cold row's status and
-objective within 1.4e-8. The multistart explores each case, the warm start tracks one
+objective within 1.5e-8. The multistart explores each case, the warm start tracks one
 optimum (the co-design has several): the cases' ``starts`` then count for the
 representatives alone. The rows are again independent of the workers and of the order
 of the cases: a representative's prediction is the same wherever it is made (a worker
