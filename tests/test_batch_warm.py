@@ -112,6 +112,9 @@ def test_warm_sweep_on_two_workers_equals_one_and_takes_nothing_from_a_cold_jour
     write_report(tmp_path / "two")
     text = (tmp_path / "two" / "report" / "report.md").read_text()
     assert "6 of 8 cases were re-solved from a central case" in text
+    by_sqp = sum(m == "sqp" and w != "" for m, w in zip(table["solver.method"],
+                                                       table["solver.warm_from"]))
+    assert f"the SQP answered {by_sqp}; {6 - by_sqp} took a cold solve" in text
     # A cold sweep's journal holds other rows: the same folder run warm solves every case.
     cold = run_sweep(spec("unaided", 8, warm=False), tmp_path / "mixed", workers=1,
                      progress=False)

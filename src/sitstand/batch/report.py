@@ -102,13 +102,18 @@ def write_report(
     written: list[Path] = []
     lines = [f"# Sweep report: {folder.name}", ""]
     if meta.get("warm_start"):
-        starts = [w for w in rows.get("solver.warm_from") if w]
-        lines += [f"Warm-started (`warm_start = true`, docs/sweeps.md): {len(starts)} of "
+        warm = [m for w, m in zip(rows.get("solver.warm_from"), rows.get("solver.method"))
+                if w]
+        by_sqp = sum(m == "sqp" for m in warm)
+        lines += [f"Warm-started (`warm_start = true`, docs/sweeps.md): {len(warm)} of "
                   f"{rows.n} cases were re-solved from a central case (of their "
                   "structure and their values that are not numbers) and follow its "
-                  f"local optimum; the other {rows.n - len(starts)} (the central cases, "
+                  f"local optimum; the other {rows.n - len(warm)} (the central cases, "
                   "and those whose central case was not solved) were predicted from "
-                  "their own starts.", ""]
+                  f"their own starts. Of the re-solved cases the SQP answered {by_sqp}; "
+                  f"{len(warm) - by_sqp} took a cold solve (`solver.method`: the SQP "
+                  "did not converge from the central case, or rows the relaxed problem "
+                  "leaves out had to be imposed).", ""]
     lines += _status(rows, out, written)
     lines += _knee_capacity(rows, out, written, knee_capacity_Nm)
     lines += _device_relief(rows, out, written)
