@@ -4,6 +4,7 @@ the cases, at the optimum of each case's own cold prediction."""
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 
 import pyarrow.parquet as pq
@@ -139,3 +140,22 @@ def test_a_shipped_representative_gives_the_rows_it_would_have_given_here():
         theirs = solve_case(c.scenario, rep, cache=there, warm=True, previous=shipped)
         assert mine["metrics"] == theirs["metrics"]
     assert there[("warm", case_id(reps[0]))] is shipped  # not predicted again
+
+
+def test_the_cases_of_a_representative_that_was_not_solved_are_predicted_cold():
+    """No optimum to start from: each case is predicted from its own starts, its row
+    the cold sweep's, and it says it started from nothing."""
+    cases = expand(spec("unaided", 4)).cases
+    reps = representatives(cases, central=True)
+    shipped = predict_representative(reps[0])
+    failed = dataclasses.replace(
+        shipped, best=dataclasses.replace(shipped.best, status="infeasible"))
+    others = [(c, rep) for c, rep in zip(cases, reps)
+              if rep is reps[0] and case_id(c.scenario) != case_id(rep)]
+    assert others
+    for c, rep in others:
+        row = solve_case(c.scenario, rep, cache={}, warm=True, previous=failed)
+        cold = solve_case(c.scenario, rep, cache={})
+        assert row["metrics"]["solver.warm_from"] == ""
+        assert {k: v for k, v in row["metrics"].items() if k != "solver.warm_from"} == (
+            cold["metrics"])
