@@ -191,6 +191,33 @@ def test_the_strength_sweep_on_two_processes_is_the_sweep_on_one():
     assert two == cells(1)
 
 
+def _without_times(value):
+    if isinstance(value, dict):
+        return {k: _without_times(v) for k, v in value.items() if not k.endswith("time_s")}
+    if isinstance(value, list):
+        return [_without_times(v) for v in value]
+    return value
+
+
+def test_the_design_study_side_by_side_is_the_study_one_after_the_other():
+    """The goal's design and the rise within strength are independent solves: in forked
+    processes side by side they give the study that one after the other gives."""
+    from sitstand.scenarios.design import design_study
+
+    aided = _aided()
+    unaided = prepare(unaided_twin(aided)).predict(starts=1)
+    min_effort = prepare(aided).predict(starts=1)
+
+    def record(processes: int) -> dict:
+        study = design_study(unaided, min_effort, "within-capacity", [], [], starts=1,
+                             processes=processes)
+        return _without_times(json.loads(json.dumps(study.record(), default=str)))
+
+    two = record(2)
+    assert two["goal"]["goal"] == "within-capacity"
+    assert two == record(1)
+
+
 def test_design_cli_goal_and_sweep_bad_input(tmp_path):
     from click.testing import CliRunner
 

@@ -293,19 +293,31 @@ def design_study(
         stiffness_factors: the same sweep's stiffness factors.
         strength_sweep: ``(joint, strengths)`` for :func:`.feasibility.strength_sweep`,
             with the goal design's spring and the min-effort one as fixed settings.
-        processes: the design sweep's points and the strength sweep's settings side by
-            side (forked processes).
+        processes: the goal's design and the rise within strength, then the design
+            sweep's points, then the strength sweep's settings, side by side (forked
+            processes; 1: one after the other here, the same numbers).
     """
     from sitstand.scenarios.cycle import spring_of
     from sitstand.scenarios.feasibility import strength_sweep as sweep
-    from sitstand.scenarios.goals import GoalDesign, design_for_goal
+    from sitstand.scenarios.goals import GoalDesign, design_for_goal, with_capacity
 
     aided = min_effort.scenario
-    if goal == "min-effort":
-        chosen = GoalDesign(goal, min_effort, aided)
-    else:
-        chosen = design_for_goal(aided, goal, unaided, starts=starts, progress=progress,
-                                 also_from=[min_effort])
+
+    def goal_design() -> GoalDesign:
+        if goal == "min-effort":
+            return GoalDesign(goal, min_effort, aided)
+        return design_for_goal(aided, goal, unaided, starts=starts, progress=progress,
+                               also_from=[min_effort])
+
+    def rises_alone() -> Prediction:
+        if progress:
+            progress("can the person stand up alone within their strength?")
+        return prepare(with_capacity(unaided.scenario)).predict(starts=1, processes=1)
+
+    # Independent, and each on one core: side by side. The goal's solves take 1-10 s;
+    # so does the rise within strength of a person who cannot rise alone (IPOPT then
+    # needs ~200 iterations to say so).
+    chosen, alone = run_jobs([goal_design, rises_alone], processes=processes)
     device = None
     pushes = chosen.prediction.trajectory["device_force_N"]
     if chosen.met and float(np.max(pushes)) >= NO_PUSH_N:
@@ -325,9 +337,4 @@ def design_study(
             fixed = {"device_fixed": spring_of(min_effort)}
         feasibility = sweep(aided, joint, strengths, fixed, starts=1, progress=progress,
                             processes=processes)
-    from sitstand.scenarios.goals import with_capacity
-
-    if progress:
-        progress("can the person stand up alone within their strength?")
-    alone = prepare(with_capacity(unaided.scenario)).predict(starts=1, processes=1)
     return DesignStudy(unaided, min_effort, chosen, device, alone, feasibility)
