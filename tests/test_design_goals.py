@@ -216,6 +216,9 @@ def test_the_design_study_side_by_side_is_the_study_one_after_the_other():
     two = record(2)
     assert two["goal"]["goal"] == "within-capacity"
     assert two == record(1)
+    # a bad goal is the one-line input error, not a forked job's failure
+    with pytest.raises(InputError, match="--goal: unknown design goal 'strongest'"):
+        design_study(unaided, min_effort, "strongest", [], [], processes=2)
 
 
 def test_design_cli_goal_and_sweep_bad_input(tmp_path):

@@ -299,8 +299,9 @@ def design_study(
     """
     from sitstand.scenarios.cycle import spring_of
     from sitstand.scenarios.feasibility import strength_sweep as sweep
-    from sitstand.scenarios.goals import GoalDesign, design_for_goal, with_capacity
+    from sitstand.scenarios.goals import GoalDesign, check_goal, design_for_goal, with_capacity
 
+    check_goal(goal)  # here, as an InputError, not as a forked job's failure
     aided = min_effort.scenario
 
     def goal_design() -> GoalDesign:
